@@ -1,0 +1,169 @@
+"""Wheeled bases as the first joints of a serial chain, carrying nonholonomic constraints.
+
+A base model owns the chain's first ``num_positions()`` coordinates q_b, of which three are the
+base's planar pose (x, y, φ) in the world. It gives (paper, Section 2):
+
+- ``A_b(q_b)`` (n_b x k): the k kinematic constraints ``A_b(q_b)^T q̇_b = 0``;
+- ``S_b(q_b)`` (n_b x m_b, m_b = n_b - k): the configuration kinematic model
+  ``q̇_b = S_b(q_b) η_b`` (eq. 2), whose columns span the null space of the constraints (eq. 3);
+- ``Ṡ_b(q_b, η_b)``, the time derivative of S_b along q̇_b = S_b η_b;
+- the names of the actuator velocities η_b.
+
+The chain code never looks inside a base: a new kind of base is a new subclass.
+Every method works on Python scalars of any type (float, AutoDiffXd, Expression); ``sin`` and
+``cos`` are passed in by the caller for the scalar type at hand.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+
+from mm_drake.chain import PRISMATIC, REVOLUTE
+
+__all__ = ["WheeledBase", "DifferentialDriveBase", "OmnidirectionalBase"]
+
+
+class WheeledBase(ABC):
+    """Abstract wheeled base: k nonholonomic constraints on the first n_b chain coordinates."""
+
+    @abstractmethod
+    def num_positions(self) -> int:
+        """n_b: how many chain coordinates belong to the base."""
+
+    @abstractmethod
+    def num_constraints(self) -> int:
+        """k: how many kinematic constraints the wheels impose."""
+
+    def num_actuators(self) -> int:
+        """m_b = n_b - k: how many actuator velocities drive the base."""
+        return self.num_positions() - self.num_constraints()
+
+    @abstractmethod
+    def pose_indices(self) -> tuple[int, int, int]:
+        """Indices in q_b of the base's planar pose (x, y, φ) in the world."""
+
+    @abstractmethod
+    def joint_kinds(self) -> tuple[str, ...]:
+        """The joint kind each base coordinate must have in the chain (checked by the model)."""
+
+    @abstractmethod
+    def actuator_velocity_names(self) -> tuple[str, ...]:
+        """Names of η_b, in order."""
+
+    @abstractmethod
+    def CalcA(self, q_b, sin, cos) -> list[list]:
+        """A_b(q_b) as n_b rows of k entries (eq. 12 for the unicycle)."""
+
+    @abstractmethod
+    def CalcS(self, q_b, sin, cos) -> list[list]:
+        """S_b(q_b) as n_b rows of m_b entries (eq. 2)."""
+
+    @abstractmethod
+    def CalcSdot(self, q_b, eta_b, sin, cos) -> list[list]:
+        """Ṡ_b = d/dt S_b(q_b) along q̇_b = S_b η_b, as n_b rows of m_b entries."""
+
+    def description(self) -> str:
+        return type(self).__name__
+
+
+class DifferentialDriveBase(WheeledBase):
+    """A differential-drive (unicycle) base: q_b = (x, y, φ), η_b = (v, φ̇).
+
+    (x, y) is the chain's reference point on the base, ``reference_offset`` metres ahead of the
+    midpoint of the driven wheels' axle along the heading (0 for the paper's robot, where the
+    reference point is the axle midpoint). The wheels do not slip sideways:
+    ``ẋ sin φ - ẏ cos φ + offset·φ̇ = 0``, i.e. A_b = [sin φ, -cos φ, offset]^T (eq. 12 with
+    offset 0), and
+
+        S_b = [[cos φ, -offset·sin φ],
+               [sin φ,  offset·cos φ],
+               [0,      1           ]].
+
+    v is the forward speed of the axle midpoint, φ̇ the turning rate.
+    """
+
+    def __init__(self, reference_offset: float = 0.0):
+        if not isinstance(reference_offset, (int, float)) or not math.isfinite(reference_offset):
+            raise ValueError(
+                f"reference_offset must be a finite distance in m; got {reference_offset!r}"
+            )
+        self._offset = float(reference_offset)
+
+    @property
+    def reference_offset(self) -> float:
+        return self._offset
+
+    def num_positions(self) -> int:
+        return 3
+
+    def num_constraints(self) -> int:
+        return 1
+
+    def pose_indices(self):
+        return (0, 1, 2)
+
+    def joint_kinds(self):
+        return (PRISMATIC, PRISMATIC, REVOLUTE)
+
+    def actuator_velocity_names(self):
+        return ("v", "phidot")
+
+    def CalcA(self, q_b, sin, cos):
+        phi = q_b[2]
+        return [[sin(phi)], [-cos(phi)], [self._offset]]
+
+    def CalcS(self, q_b, sin, cos):
+        phi = q_b[2]
+        s, c = sin(phi), cos(phi)
+        d = self._offset
+        if d == 0.0:
+            return [[c, 0.0], [s, 0.0], [0.0, 1.0]]
+        return [[c, -d * s], [s, d * c], [0.0, 1.0]]
+
+    def CalcSdot(self, q_b, eta_b, sin, cos):
+        phi = q_b[2]
+        s, c = sin(phi), cos(phi)
+        phidot = eta_b[1]
+        d = self._offset
+        if d == 0.0:
+            return [[-s * phidot, 0.0], [c * phidot, 0.0], [0.0, 0.0]]
+        return [[-s * phidot, -d * c * phidot], [c * phidot, -d * s * phidot], [0.0, 0.0]]
+
+    def description(self) -> str:
+        return f"DifferentialDriveBase(reference_offset={self._offset:g} m)"
+
+
+class OmnidirectionalBase(WheeledBase):
+    """An omnidirectional (e.g. mecanum) base: no constraint, η_b = body-frame (v_x, v_y, φ̇).
+
+    k = 0, so A_b is n_b x 0 and S_b is the rotation from the base's frame to the world:
+    ``S_b = [[cos φ, -sin φ, 0], [sin φ, cos φ, 0], [0, 0, 1]]``.
+    """
+
+    def num_positions(self) -> int:
+        return 3
+
+    def num_constraints(self) -> int:
+        return 0
+
+    def pose_indices(self):
+        return (0, 1, 2)
+
+    def joint_kinds(self):
+        return (PRISMATIC, PRISMATIC, REVOLUTE)
+
+    def actuator_velocity_names(self):
+        return ("vx_B", "vy_B", "phidot")
+
+    def CalcA(self, q_b, sin, cos):
+        return [[], [], []]
+
+    def CalcS(self, q_b, sin, cos):
+        s, c = sin(q_b[2]), cos(q_b[2])
+        return [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]
+
+    def CalcSdot(self, q_b, eta_b, sin, cos):
+        s, c = sin(q_b[2]), cos(q_b[2])
+        w = eta_b[2]
+        return [[-s * w, -c * w, 0.0], [c * w, -s * w, 0.0], [0.0, 0.0, 0.0]]

@@ -1,0 +1,427 @@
+"""The kinematic model of a wheeled mobile manipulator: a stationary serial chain whose first
+joints carry nonholonomic constraints (the paper's Sections 2-3, eqs. 1-6 and 12).
+
+``q`` (n) are the chain's joint coordinates (base first, then arm); ``η`` (m) the actuator
+velocities; the wheels impose k constraints ``A(q)^T q̇ = 0``; ``q̇ = S(q) η`` with
+``S = blockdiag(S_b, I)``; the task posture ``r = f(q)`` (p) has ``ṙ = J_r q̇ = B(q) η`` with
+``B = J_r S`` (eq. 6).
+
+Names: ``J`` / ``Jq_V_WE`` is the geometric Jacobian w.r.t. q̇; ``J_r`` the task posture's
+Jacobian w.r.t. q̇; ``B`` the task Jacobian w.r.t. η. They are never the same matrix here
+(q̇ ≠ η), so they never share a name.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.autodiffutils import AutoDiffXd
+from pydrake.symbolic import Expression, Variable
+
+from mm_drake._scalar import AsVector, AtanFor, ScalarKind, SinCosFor, SqrtFor, ToArray
+from mm_drake.bases import WheeledBase
+from mm_drake.chain import REVOLUTE, SerialChain
+from mm_drake.codegen import CompileExpressions
+from mm_drake.tasks import MakeTaskPosture, TaskPosture
+
+__all__ = ["MobileManipulatorModel"]
+
+# Samples used to decide whether the robot can move every task coordinate.
+_RANK_SAMPLES = 8
+
+
+class MobileManipulatorModel:
+    """A wheeled mobile manipulator as a stationary manipulator with nonholonomic joints.
+
+    Args:
+        chain: the whole robot as one ``SerialChain`` (base joints first).
+        base: the ``WheeledBase`` that owns the chain's first ``base.num_positions()``
+            coordinates.
+        task: the task posture r = f(q): a name (``"planar_pose"``, ``"position_xy"``,
+            ``"position"``, ``"pose"``) or a ``TaskPosture``.
+        name: a name for printing.
+
+    Raises ValueError if the chain's first joints do not match the base (kind and axis: x and
+    y must translate along the world's X and Y and φ turn about the vertical, at q = 0), or if
+    the robot cannot move some task coordinate (B = J_r S loses rank at every sampled q).
+    """
+
+    def __init__(self, chain: SerialChain, base: WheeledBase, task="planar_pose", name=""):
+        if not isinstance(chain, SerialChain):
+            raise ValueError(f"chain must be a SerialChain; got {type(chain).__name__}")
+        if not isinstance(base, WheeledBase):
+            raise ValueError(f"base must be a WheeledBase; got {type(base).__name__}")
+        self._chain = chain
+        self._base = base
+        self._task = MakeTaskPosture(task)
+        self.name = name or "mobile manipulator"
+        self._n = chain.num_joints()
+        self._nb = base.num_positions()
+        self._k = base.num_constraints()
+        self._mb = base.num_actuators()
+        self._m = self._mb + (self._n - self._nb)
+        self._p = self._task.size()
+        self._e_index = self._n + 1
+        self._CheckBaseMatchesChain()
+        names = list(base.actuator_velocity_names())
+        names += [f"{s}dot" for s in chain.joint_names()[self._nb:]]
+        self._eta_names = tuple(names)
+        self._CheckTaskIsReachable()
+
+    # ---- description -------------------------------------------------------------------
+    @property
+    def chain(self) -> SerialChain:
+        return self._chain
+
+    @property
+    def base(self) -> WheeledBase:
+        return self._base
+
+    @property
+    def task(self) -> TaskPosture:
+        return self._task
+
+    def num_positions(self) -> int:
+        """n: chain coordinates q."""
+        return self._n
+
+    def num_constraints(self) -> int:
+        """k: nonholonomic constraints."""
+        return self._k
+
+    def num_actuators(self) -> int:
+        """m = n - k: actuator velocities η."""
+        return self._m
+
+    def num_task_coordinates(self) -> int:
+        """p: task posture coordinates r."""
+        return self._p
+
+    def position_names(self) -> tuple[str, ...]:
+        return self._chain.joint_names()
+
+    def actuator_velocity_names(self) -> tuple[str, ...]:
+        return self._eta_names
+
+    def task_coordinate_names(self) -> tuple[str, ...]:
+        return self._task.coordinate_names
+
+    def WrapPostureError(self, r_tilde) -> np.ndarray:
+        """r̃ = r_d - r with angular coordinates wrapped to (-π, π]."""
+        return self._task.WrapError(r_tilde)
+
+    # ---- checks at construction ---------------------------------------------------------
+    def _CheckBaseMatchesChain(self):
+        nb, n = self._nb, self._n
+        if nb > n:
+            raise ValueError(f"the base has {nb} coordinates but the chain only {n} joints")
+        kinds = self._base.joint_kinds()
+        for i, (want, joint) in enumerate(zip(kinds, self._chain.joints)):
+            if joint.kind != want:
+                raise ValueError(
+                    f"chain joint {i + 1} ({self._chain.joint_names()[i]!r}) is {joint.kind} but "
+                    f"{self._base.description()} needs a {want} joint there"
+                )
+        J0 = self._chain.CalcJacobian(np.zeros(n), "E")
+        ix, iy, iphi = self._base.pose_indices()
+        expected = {ix: (3, [1, 0, 0], "translate along the world's X"),
+                    iy: (3, [0, 1, 0], "translate along the world's Y"),
+                    iphi: (0, [0, 0, 1], "turn about the world's vertical Z")}
+        for i, (row, axis, what) in expected.items():
+            got = J0[row:row + 3, i]
+            if np.max(np.abs(got - axis)) > 1e-9:
+                raise ValueError(
+                    f"chain joint {i + 1} ({self._chain.joint_names()[i]!r}) must {what} for "
+                    f"the base pose, but at q = 0 its axis in the world is {np.round(got, 6)}; "
+                    "check the base transform X_W0 and the first DH rows"
+                )
+
+    def _CheckTaskIsReachable(self):
+        p, m = self._p, self._m
+        if p > m:
+            raise ValueError(
+                f"task {self._task!r} has p = {p} coordinates but the robot only m = {m} actuator "
+                f"velocities; choose a task with at most {m} coordinates"
+            )
+        rng = np.random.default_rng(0)
+        lows = np.array([-np.pi if j.kind == REVOLUTE else -2.0 for j in self._chain.joints])
+        moved = np.zeros(p, dtype=bool)
+        best_rank = 0
+        for _ in range(_RANK_SAMPLES):
+            q = rng.uniform(lows, -lows)
+            B = self.CalcB(q)
+            moved |= np.linalg.norm(B, axis=1) > 1e-9
+            best_rank = max(best_rank, np.linalg.matrix_rank(B, tol=1e-9))
+        if not moved.all():
+            frozen = [self._task.coordinate_names[i] for i in np.flatnonzero(~moved)]
+            raise ValueError(
+                f"the robot cannot move the task coordinate(s) {frozen} of task {self._task!r}: "
+                f"their rows of B(q) = J_r S are zero at every sampled q; choose a task posture "
+                f"the robot can move (e.g. 'planar_pose' or 'position_xy' for a planar arm)"
+            )
+        if best_rank < p:
+            raise ValueError(
+                f"the task coordinates {list(self._task.coordinate_names)} are not independent "
+                f"for this robot: rank B(q) <= {best_rank} < p = {p} at every sampled q"
+            )
+
+    # ---- inputs -------------------------------------------------------------------------
+    def _Q(self, q):
+        return AsVector(q, self._n, "q")
+
+    def _QEta(self, q, eta):
+        q, kind = AsVector(q, self._n, "q")
+        eta, kind_e = AsVector(eta, self._m, "eta")
+        if kind != kind_e:
+            if kind == ScalarKind.FLOAT:
+                kind = kind_e
+                q = np.array([_Promote(v, kind) for v in q], dtype=object)
+            elif kind_e == ScalarKind.FLOAT:
+                eta = np.array([_Promote(v, kind) for v in eta], dtype=object)
+            else:
+                raise ValueError(f"q is {kind} but eta is {kind_e}; use one scalar type")
+        return q, eta, kind
+
+    # ---- constraints and the configuration kinematic model (eqs. 2, 3, 12) ------------
+    def CalcA(self, q) -> np.ndarray:
+        """A(q) (n x k): the constraints A(q)^T q̇ = 0 (eq. 7; eq. 12 for the paper's robot)."""
+        q, kind = self._Q(q)
+        sin, cos = SinCosFor(kind)
+        A_b = self._base.CalcA(q[: self._nb], sin, cos)
+        rows = [list(r) for r in A_b] + [[0.0] * self._k for _ in range(self._n - self._nb)]
+        if self._k == 0:
+            return np.zeros((self._n, 0)) if kind == ScalarKind.FLOAT else np.empty(
+                (self._n, 0), dtype=object)
+        return ToArray(rows, kind)
+
+    def _SRows(self, q, kind):
+        sin, cos = SinCosFor(kind)
+        S_b = self._base.CalcS(q[: self._nb], sin, cos)
+        return _BlockDiagIdentity(S_b, self._nb, self._mb, self._n, self._m)
+
+    def CalcS(self, q) -> np.ndarray:
+        """S(q) (n x m) = blockdiag(S_b(q), I): q̇ = S(q) η (eqs. 2 and 6)."""
+        q, kind = self._Q(q)
+        return ToArray(self._SRows(q, kind), kind)
+
+    def CalcSdot(self, q, eta) -> np.ndarray:
+        """Ṡ(q, η) (n x m): the time derivative of S along q̇ = S η (used in eq. 8's m)."""
+        q, eta, kind = self._QEta(q, eta)
+        sin, cos = SinCosFor(kind)
+        Sd_b = self._base.CalcSdot(q[: self._nb], eta[: self._mb], sin, cos)
+        rows = [list(r) + [0.0] * (self._m - self._mb) for r in Sd_b]
+        rows += [[0.0] * self._m for _ in range(self._n - self._nb)]
+        return ToArray(rows, kind)
+
+    def CalcQdot(self, q, eta) -> np.ndarray:
+        """q̇ = S(q) η (eq. 2)."""
+        q, eta, kind = self._QEta(q, eta)
+        S = self._SRows(q, kind)
+        return ToArray([_Dot(row, eta) for row in S], kind)
+
+    # ---- forward kinematics and the geometric Jacobian ---------------------------------
+    def CalcFramePoses(self, q) -> list:
+        """X_W0 … X_Wn, X_WE (see ``SerialChain.CalcFramePoses``)."""
+        return self._chain.CalcFramePoses(q)
+
+    def CalcEndEffectorPose(self, q):
+        """X_WE: the end-effector pose in the world (RigidTransform_[T])."""
+        return self._chain.CalcFramePose(q, "E")
+
+    def CalcJacobian(self, q, frame="E") -> np.ndarray:
+        """J = Jq_V_WF (6 x n): geometric Jacobian of a frame, rows [ω; v], in W, w.r.t. q̇
+        (eq. 5 by the geometric method). ``frame`` is 0 … n or "E" (default)."""
+        return self._chain.CalcJacobian(q, frame)
+
+    # ---- posture kinematics (eqs. 4-6) ---------------------------------------------------
+    def _Point(self, q, qdot, kind):
+        return self._chain.EvalPointKinematics(q, qdot, self._e_index, kind)
+
+    def CalcPosture(self, q) -> np.ndarray:
+        """r = f(q) (eq. 4), shape (p,)."""
+        q, kind = self._Q(q)
+        d = self._Point(q, None, kind)
+        return ToArray(self._task.CalcPosture(d["R"], d["p"], AtanFor(kind), SqrtFor(kind)),
+                       kind)
+
+    def _JrRows(self, d, kind):
+        return self._task.CalcJacobianRows(d["R"], d["p"], d["Jw"], d["Jv"], AtanFor(kind),
+                                           SqrtFor(kind))
+
+    def CalcPostureJacobian(self, q) -> np.ndarray:
+        """J_r = ∂f/∂q (p x n), the task posture's Jacobian w.r.t. q̇ (eq. 5)."""
+        q, kind = self._Q(q)
+        return ToArray(self._JrRows(self._Point(q, None, kind), kind), kind)
+
+    def CalcB(self, q) -> np.ndarray:
+        """B(q) = J_r(q) S(q) (p x m): ṙ = B(q) η (eq. 6)."""
+        q, kind = self._Q(q)
+        Jr = self._JrRows(self._Point(q, None, kind), kind)
+        return ToArray(_MatMulRows(Jr, self._SRows(q, kind)), kind)
+
+    def CalcPostureVelocity(self, q, eta) -> np.ndarray:
+        """ṙ = B(q) η (eq. 6)."""
+        q, eta, kind = self._QEta(q, eta)
+        B = _MatMulRows(self._JrRows(self._Point(q, None, kind), kind), self._SRows(q, kind))
+        return ToArray([_Dot(row, eta) for row in B], kind)
+
+    def CalcBdotTimesEta(self, q, eta) -> np.ndarray:
+        """Ḃ(q, η) η = J̇_r q̇ + J_r Ṡ η along q̇ = S η (the term in eq. 11), shape (p,)."""
+        q, eta, kind = self._QEta(q, eta)
+        return ToArray(self._TaskTerms(q, eta, kind)[2], kind)
+
+    def CalcTaskKinematics(self, q, eta):
+        """(r, B, Ḃη) in one pass: what the controller of eq. 11 needs (hot path)."""
+        q, eta, kind = self._QEta(q, eta)
+        r, B, Bdot_eta = self._TaskTerms(q, eta, kind)
+        return ToArray(r, kind), ToArray(B, kind), ToArray(Bdot_eta, kind)
+
+    def _TaskTerms(self, q, eta, kind):
+        sin, cos = SinCosFor(kind)
+        atan2, sqrt = AtanFor(kind), SqrtFor(kind)
+        S = self._SRows(q, kind)
+        qdot = [_Dot(row, eta) for row in S]
+        d = self._Point(q, qdot, kind)
+        r = self._task.CalcPosture(d["R"], d["p"], atan2, sqrt)
+        Jr = self._JrRows(d, kind)
+        B = _MatMulRows(Jr, S)
+        bias = self._task.CalcBias(d, atan2, sqrt)
+        if bias is None:
+            bias = self._BiasByAutoDiff(q, qdot, kind)
+        Sd_b = self._base.CalcSdot(q[: self._nb], eta[: self._mb], sin, cos)
+        # J_r Ṡ η: Ṡ is zero outside the base block.
+        Sd_eta = [_Dot(row, eta[: self._mb]) for row in Sd_b]
+        Bdot_eta = [bias[i] + _Dot(Jr[i][: self._nb], Sd_eta) for i in range(self._p)]
+        return r, B, Bdot_eta
+
+    def _BiasByAutoDiff(self, q, qdot, kind):
+        """J̇_r q̇ by forward-mode differentiation of J_r(q + t q̇) at t = 0."""
+        if kind != ScalarKind.FLOAT:
+            raise ValueError(
+                f"Ḃη for task {self._task!r} has no closed form and is computed with "
+                f"AutoDiffXd, so it needs float q and eta; got {kind}"
+            )
+        q_ad = [AutoDiffXd(float(qi), np.array([float(vi)])) for qi, vi in zip(q, qdot)]
+        d = self._Point(q_ad, None, ScalarKind.AUTODIFF)
+        Jr = self._JrRows(d, ScalarKind.AUTODIFF)
+        out = []
+        for row in Jr:
+            total = 0.0
+            for entry, vi in zip(row, qdot):
+                if isinstance(entry, AutoDiffXd):
+                    der = entry.derivatives()
+                    total += (der[0] if der.size else 0.0) * vi
+            out.append(total)
+        return out
+
+    def CalcManipulability(self, q):
+        """√det(B Bᵀ): Yoshikawa's manipulability of the task posture w.r.t. η."""
+        B = self.CalcB(q)
+        if B.dtype != object:
+            return float(np.sqrt(max(np.linalg.det(B @ B.T), 0.0)))
+        BBt = B.dot(B.T)
+        kind = ScalarKind.AUTODIFF if isinstance(B.flat[0], AutoDiffXd) else ScalarKind.SYMBOLIC
+        return SqrtFor(kind)(_Det(BBt.tolist()))
+
+    # ---- compiled float functions for the hot path -------------------------------------
+    def SymbolicVariables(self):
+        """Symbolic q (named after the joints) and η (named after the actuator velocities)."""
+        if not hasattr(self, "_sym_vars"):
+            q = [Variable(s) for s in self.position_names()]
+            eta = [Variable(s) for s in self.actuator_velocity_names()]
+            self._sym_vars = (q, eta)
+        return self._sym_vars
+
+    def GetCompiledTaskKinematics(self):
+        """A float function ``f(q, eta) -> (r, B, Ḃη)`` compiled from this model's symbolic
+        closed form (see ``codegen.py``): the same quantities as ``CalcTaskKinematics``, with
+        no input checks, as tuples (r: p, B: p·m row-major, Ḃη: p). For the hot path.
+
+        Returns None when the task posture has no closed-form Ḃη (e.g. "pose").
+        """
+        if not hasattr(self, "_compiled_task"):
+            self._compiled_task = None
+            if type(self._task).CalcBias is not TaskPosture.CalcBias:
+                q, eta = self.SymbolicVariables()
+                qs = np.array([Expression(v) for v in q], dtype=object)
+                es = np.array([Expression(v) for v in eta], dtype=object)
+                r, B, Bde = self._TaskTerms(qs, es, ScalarKind.SYMBOLIC)
+                flat_B = [e for row in B for e in row]
+                self._compiled_task, self._compiled_task_source = CompileExpressions(
+                    {"q": q, "eta": eta}, [r, flat_B, Bde], name="task_kinematics")
+        return self._compiled_task
+
+    def GetCompiledConfigurationKinematics(self):
+        """A float function ``f(q, eta) -> (S, Ṡη)`` (S row-major n·m, Ṡη of size n),
+        compiled from the symbolic model, with no input checks. For the hot path."""
+        if not hasattr(self, "_compiled_config"):
+            q, eta = self.SymbolicVariables()
+            qs = [Expression(v) for v in q]
+            es = [Expression(v) for v in eta]
+            sin, cos = SinCosFor(ScalarKind.SYMBOLIC)
+            S = self._SRows(qs, ScalarKind.SYMBOLIC)
+            Sd_b = self._base.CalcSdot(qs[: self._nb], es[: self._mb], sin, cos)
+            Sd_eta = [_Dot(row, es[: self._mb]) for row in Sd_b] + [0.0] * (self._n - self._nb)
+            self._compiled_config, _ = CompileExpressions(
+                {"q": q, "eta": eta}, [[e for row in S for e in row], Sd_eta],
+                name="configuration_kinematics")
+        return self._compiled_config
+
+    def __repr__(self):
+        return (f"MobileManipulatorModel({self.name!r}, n={self._n}, k={self._k}, m={self._m}, "
+                f"task={self._task!r})")
+
+
+def _Promote(v, kind):
+    if kind == ScalarKind.AUTODIFF:
+        return AutoDiffXd(float(v))
+    return Expression(float(v))
+
+
+def _Dot(row, vec):
+    total = row[0] * vec[0]
+    for a, b in zip(row[1:], vec[1:]):
+        total = total + a * b
+    return total
+
+
+def _MatMulRows(A, B):
+    """A (list of rows) @ B (list of rows), skipping exact float zeros of B."""
+    cols = len(B[0])
+    out = []
+    for row in A:
+        out_row = []
+        for j in range(cols):
+            total = 0.0
+            for a, brow in zip(row, B):
+                b = brow[j]
+                if isinstance(b, float) and b == 0.0:
+                    continue
+                total = total + (a if (isinstance(b, float) and b == 1.0) else a * b)
+            out_row.append(total)
+        out.append(out_row)
+    return out
+
+
+def _BlockDiagIdentity(S_b, nb, mb, n, m):
+    rows = [list(r) + [0.0] * (m - mb) for r in S_b]
+    for i in range(n - nb):
+        row = [0.0] * m
+        row[mb + i] = 1.0
+        rows.append(row)
+    return rows
+
+
+def _Det(M):
+    """Determinant of a small square matrix of any scalar type (Laplace expansion)."""
+    size = len(M)
+    if size == 1:
+        return M[0][0]
+    if size == 2:
+        return M[0][0] * M[1][1] - M[0][1] * M[1][0]
+    total = 0.0
+    for j in range(size):
+        minor = [row[:j] + row[j + 1:] for row in M[1:]]
+        term = M[0][j] * _Det(minor)
+        total = total + term if j % 2 == 0 else total - term
+    return total
+
