@@ -1,0 +1,747 @@
+"""Desired task-space trajectories r_d(t) for the resolved-acceleration outer loop.
+
+The controller of equations 10-11 tracks a desired task posture ``r_d(t)`` and needs, at every
+evaluation, the triple ``(r_d, ṙ_d, r̈_d)``: the error is ``r̃ = r_d − r``, its rate
+``r̃̇ = ṙ_d − ṙ``, and ``r̈_d`` is fed forward in
+``a = B(q)^+ ( r̈_d − Ḃ η + K_d r̃̇ + K_p r̃ )``. The three must be derivatives of one another,
+so every trajectory here is differentiated in closed form (or is a Drake polynomial), never by
+finite differences.
+
+Each trajectory is a Drake :class:`pydrake.trajectories.Trajectory` (a p × 1 column), so it
+can feed a ``TrajectorySource`` or anything else that takes one; :func:`EvalDesired` is the
+fast path a controller's output callback should call instead.
+
+Task posture. For the paper's robot (NOTES.md, "Task posture r") ``r`` is either the planar
+end-effector pose ``(x_E, y_E, φ_E)`` in the world frame W (p = 3, the default of the planar
+curves, ``dim=3``) or the planar position ``(x_E, y_E)`` (p = 2, ``dim=2``).
+:class:`PointToPoint`, :class:`Waypoints` and :class:`Constant` take any dimension p from their
+data. Units are SI: positions in m, the yaw ``φ_E`` in rad about W's vertical axis, time in s;
+so ``ṙ_d`` is in m/s and rad/s, ``r̈_d`` in m/s² and rad/s².
+
+The yaw row is *unwrapped*: a tangent heading keeps growing (a circle adds 2π per period) and
+never jumps by 2π, matching the robot's own ``φ_E = q3 + θ4 + θ5``, which is integrated and so
+also unwrapped. Start the robot on the same 2π branch as ``φ_d(t0)`` or the controller will turn
+it by a whole revolution.
+
+Time span. A trajectory is defined on ``[start_time(), end_time()]``; ``duration=None`` makes a
+periodic or constant one last for ever (``end_time() = inf``). Evaluating outside the span is a
+``ValueError`` naming the time and the span (Drake's own ``PiecewisePolynomial`` would silently
+clamp), unless the trajectory was built with ``hold=True``: then it holds its start value before
+``start_time()`` and its final value after ``end_time()``, with ``ṙ_d = r̈_d = 0``. Holding
+is smooth only for a trajectory that ends at rest with zero acceleration (:class:`PointToPoint`);
+a held :class:`Waypoints` spline ends at rest but its ``r̈_d`` steps to zero, and a held periodic
+curve steps in ``ṙ_d`` as well. Times within a relative 1e-12 of either end count as the end, so
+that rounding in a simulator's time never trips the check.
+
+Derivative orders: ``EvalDerivative``/``MakeDerivative`` work to any order (so a
+``MakeDerivative(k)`` trajectory has its own ``ṙ``, ``r̈``). Orders 0-2 have hand-written closed
+forms (the fast path); higher orders a separate, general closed form.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydrake.trajectories import PiecewisePolynomial, Trajectory
+
+__all__ = [
+    "Circle",
+    "Constant",
+    "DesiredTrajectory",
+    "EvalDesired",
+    "Lemniscate",
+    "PointToPoint",
+    "Waypoints",
+]
+
+_HALF_PI = 0.5 * math.pi
+# Relative tolerance on the span's ends (see the module docstring).
+_TIME_TOLERANCE = 1e-12
+# Minimum-jerk profile s(τ) = 10τ³ − 15τ⁴ + 6τ⁵, coefficients of τ^0..τ^5.
+_MIN_JERK = (0.0, 0.0, 0.0, 10.0, -15.0, 6.0)
+
+
+# --------------------------------------------------------------------------------------------
+# Validation at the boundary (STYLE.md, 9).
+
+
+def _Scalar(owner, name, value, unit):
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{owner}: {name} must be a real number ({unit}); got {value!r}") from None
+    if not math.isfinite(x):
+        raise ValueError(f"{owner}: {name} must be finite ({unit}); got {value!r}")
+    return x
+
+
+def _Positive(owner, name, value, unit):
+    x = _Scalar(owner, name, value, unit)
+    if x <= 0.0:
+        raise ValueError(f"{owner}: {name} must be > 0 ({unit}); got {value!r}")
+    return x
+
+
+def _Vector(owner, name, value, size=None):
+    """A finite 1-D float array; a scalar is a 1-vector and a (p, 1) column is flattened."""
+    try:
+        v = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(
+            f"{owner}: {name} must be a vector of real numbers; got {value!r}"
+        ) from None
+    if v.ndim == 0:
+        v = v.reshape(1)
+    elif v.ndim == 2 and v.shape[1] == 1:
+        v = v[:, 0].copy()
+    if v.ndim != 1 or v.size == 0:
+        raise ValueError(
+            f"{owner}: {name} must be a non-empty vector (shape (p,)); got shape {v.shape}"
+        )
+    if size is not None and v.size != size:
+        raise ValueError(f"{owner}: {name} must have {size} elements; got {v.size}: {value!r}")
+    if not np.all(np.isfinite(v)):
+        raise ValueError(f"{owner}: {name} must be finite; got {value!r}")
+    v.flags.writeable = False
+    return v
+
+
+def _EndTime(owner, t0, duration):
+    if duration is None:
+        return math.inf
+    return t0 + _Positive(owner, "duration", duration, "s")
+
+
+def _PlanarDim(owner, dim):
+    if isinstance(dim, bool) or dim not in (2, 3):
+        raise ValueError(f"{owner}: dim must be 2 (x, y) or 3 (x, y, yaw); got {dim!r}")
+    return int(dim)
+
+
+def _Heading(owner, heading, dim, initial_tangent):
+    """Returns (tangent?, constant yaw) for the heading option of a planar curve."""
+    if isinstance(heading, str):
+        if heading == "tangent":
+            return True, 0.0
+        if dim == 2:
+            raise ValueError(
+                f"{owner}: heading={heading!r} needs dim=3 (a yaw row); with dim=2 the "
+                "trajectory has no yaw, leave heading at its default"
+            )
+        if heading == "constant":
+            return False, initial_tangent
+        raise ValueError(
+            f"{owner}: heading must be 'tangent', 'constant' or a yaw in rad; got {heading!r}"
+        )
+    if dim == 2:
+        raise ValueError(
+            f"{owner}: heading={heading!r} needs dim=3 (a yaw row); with dim=2 the "
+            "trajectory has no yaw, leave heading at its default"
+        )
+    return False, _Scalar(owner, "heading", heading, "rad")
+
+
+def _Fmt(x):
+    return f"{x:.12g}"
+
+
+# --------------------------------------------------------------------------------------------
+# Base class.
+
+
+class DesiredTrajectory(Trajectory):
+    """A desired task posture ``r_d(t)`` (p × 1), a Python subclass of Drake's ``Trajectory``.
+
+    Besides Drake's interface (``value``, ``EvalDerivative``, ``MakeDerivative``, ``rows``,
+    ``cols``, ``start_time``, ``end_time``, ``Clone``; implemented through pydrake's overridable
+    ``do_*``/``Do*`` methods) it has ``_eval3(t)``, the closed-form ``(r_d, ṙ_d, r̈_d)`` that
+    :func:`EvalDesired` uses without a round trip through C++.
+
+    Subclasses implement ``_Eval3Inside(t)`` (the triple, for t in the span) and
+    ``_HigherInside(t, n)`` (the n-th derivative, n ≥ 3), both returning 1-D float arrays.
+    ``MakeDerivative(k)`` returns a shallow copy whose orders are offset by k. The objects are
+    immutable after construction.
+    """
+
+    def __init__(self, rows, start_time, end_time, hold, description):
+        Trajectory.__init__(self)
+        self._rows = int(rows)
+        self._start = float(start_time)
+        self._end = float(end_time)
+        self._hold = bool(hold)
+        self._order = 0  # Derivative-order offset, for MakeDerivative.
+        self._description = description
+        self._held_values = {}  # Boundary time -> r_d there (a cache; see _eval3).
+
+    # ---- Drake's Trajectory interface (pydrake's trampoline calls these names).
+
+    def do_rows(self):
+        return self._rows
+
+    def do_cols(self):
+        return 1
+
+    def do_start_time(self):
+        return self._start
+
+    def do_end_time(self):
+        return self._end
+
+    def do_has_derivative(self):
+        return True
+
+    def do_value(self, t):
+        return self._EvalOrder(t, self._order).reshape(-1, 1)
+
+    def DoEvalDerivative(self, t, derivative_order):
+        return self._EvalOrder(t, self._order + derivative_order).reshape(-1, 1)
+
+    def DoMakeDerivative(self, derivative_order):
+        derivative = self.Clone()
+        derivative._order = self._order + derivative_order
+        return derivative
+
+    def Clone(self):
+        clone = type(self).__new__(type(self))
+        Trajectory.__init__(clone)
+        clone.__dict__.update(self.__dict__)
+        return clone
+
+    # Without these, copy.copy / copy.deepcopy (which pydrake's TrajectorySource uses to take
+    # ownership) recurse without end on a Python subclass.
+    def __copy__(self):
+        return self.Clone()
+
+    def __deepcopy__(self, memo):
+        return self.Clone()
+
+    def __repr__(self):
+        if self._order:
+            return f"{self._description} (derivative of order {self._order})"
+        return self._description
+
+    @property
+    def hold(self):
+        """True if the trajectory holds its end values outside its span."""
+        return self._hold
+
+    # ---- Evaluation.
+
+    def _eval3(self, t):
+        """``(r_d, ṙ_d, r̈_d)`` at time t as three 1-D float arrays; see :func:`EvalDesired`."""
+        if self._start <= t <= self._end and not self._order:
+            return self._Eval3Inside(t)
+        t, held = self._Resolve(t)
+        k = self._order
+        if held:
+            zero = np.zeros(self._rows)
+            if k:
+                return zero, zero.copy(), zero.copy()
+            # A held trajectory may spend most of a simulation past its end: keep the end values.
+            value = self._held_values.get(t)
+            if value is None:
+                value = self._held_values[t] = self._DerivativeInside(t, 0)
+            return value.copy(), zero.copy(), zero
+        if k == 0:
+            return self._Eval3Inside(t)
+        return tuple(self._DerivativeInside(t, k + i) for i in range(3))
+
+    def _EvalOrder(self, t, n):
+        t, held = self._Resolve(t)
+        if held and n > 0:
+            return np.zeros(self._rows)
+        return self._DerivativeInside(t, n)
+
+    def _DerivativeInside(self, t, n):
+        if n <= 2:
+            return self._Eval3Inside(t)[n]
+        return self._HigherInside(t, n)
+
+    def _Resolve(self, t):
+        """Checks t against the span: returns (time to evaluate at, held?) or raises."""
+        try:
+            t = float(t)
+        except (TypeError, ValueError):
+            raise ValueError(f"{self!r}: time must be a real number (s); got {t!r}") from None
+        if math.isnan(t):
+            raise ValueError(f"{self!r}: time t = nan is not a number")
+        start, end = self._start, self._end
+        if start <= t <= end:
+            return t, False
+        tolerance = _TIME_TOLERANCE * max(1.0, abs(t))
+        if start - tolerance <= t < start:
+            return start, False
+        if end < t <= end + tolerance:
+            return end, False
+        if self._hold:
+            return (start if t < start else end), True
+        raise ValueError(
+            f"{self!r}: time t = {t!r} s is outside the trajectory's span "
+            f"[{start!r}, {end!r}] s. Make the trajectory cover the simulated time "
+            "(t0, duration), or construct it with hold=True to hold its end values."
+        )
+
+    def _Eval3Inside(self, t):
+        raise NotImplementedError
+
+    def _HigherInside(self, t, n):
+        raise NotImplementedError
+
+
+# --------------------------------------------------------------------------------------------
+# Planar curves.
+
+
+class Circle(DesiredTrajectory):
+    """A planar circle ``r_d(t)`` with its closed-form ``ṙ_d``, ``r̈_d`` (eqs. 10-11).
+
+    ``x_d = c_x + R cos θ``, ``y_d = c_y + R sin θ``, ``θ = phase + ω (t − t0)``,
+    ``ω = 2π / period``: counter-clockwise seen from above, starting (t = t0) at angle
+    ``phase`` about the centre. Speed ``R ω``; keep it well under the base's 1.2 m/s.
+
+    Args:
+        center: (c_x, c_y) in W, m.
+        radius: R > 0, m.
+        period: time per revolution > 0, s.
+        heading: the yaw row φ_d (``dim=3``): ``"tangent"`` (the direction of travel,
+            ``θ + π/2``, unwrapped, ``φ̇_d = ω``); ``"constant"`` (held at the initial tangent
+            ``phase + π/2``); or a number, a constant yaw in rad.
+        phase: θ at t0, rad.
+        t0: start time, s.
+        duration: length of the span, s, or None for no end.
+        dim: 3 for ``(x_d, y_d, φ_d)``, 2 for ``(x_d, y_d)``.
+        hold: hold the end values outside the span (module docstring).
+    """
+
+    def __init__(
+        self,
+        center,
+        radius,
+        period,
+        *,
+        heading="tangent",
+        phase=0.0,
+        t0=0.0,
+        duration=None,
+        dim=3,
+        hold=False,
+    ):
+        owner = "Circle"
+        center = _Vector(owner, "center (c_x, c_y), m", center, size=2)
+        radius = _Positive(owner, "radius", radius, "m")
+        period = _Positive(owner, "period", period, "s")
+        phase = _Scalar(owner, "phase", phase, "rad")
+        t0 = _Scalar(owner, "t0", t0, "s")
+        end = _EndTime(owner, t0, duration)
+        dim = _PlanarDim(owner, dim)
+        tangent, yaw = _Heading(owner, heading, dim, initial_tangent=phase + _HALF_PI)
+        description = (
+            f"Circle(center=[{_Fmt(center[0])}, {_Fmt(center[1])}], radius={_Fmt(radius)}, "
+            f"period={_Fmt(period)}, heading={heading!r}, phase={_Fmt(phase)}, "
+            f"t0={_Fmt(t0)}, duration={duration!r}, dim={dim}, hold={bool(hold)})"
+        )
+        super().__init__(dim, t0, end, hold, description)
+        self._cx, self._cy = float(center[0]), float(center[1])
+        self._radius = radius
+        self._omega = 2.0 * math.pi / period
+        self._r_omega = radius * self._omega
+        self._r_omega2 = radius * self._omega**2
+        self._phase = phase
+        self._t0 = t0
+        self._tangent = tangent
+        self._yaw = yaw
+        self._dim = dim
+
+    def _Eval3Inside(self, t):
+        theta = self._phase + self._omega * (t - self._t0)
+        c = math.cos(theta)
+        s = math.sin(theta)
+        r = self._radius
+        rw = self._r_omega
+        rw2 = self._r_omega2
+        if self._dim == 2:
+            return (
+                np.array([self._cx + r * c, self._cy + r * s]),
+                np.array([-rw * s, rw * c]),
+                np.array([-rw2 * c, -rw2 * s]),
+            )
+        if self._tangent:
+            yaw, yaw_rate = theta + _HALF_PI, self._omega
+        else:
+            yaw, yaw_rate = self._yaw, 0.0
+        return (
+            np.array([self._cx + r * c, self._cy + r * s, yaw]),
+            np.array([-rw * s, rw * c, yaw_rate]),
+            np.array([-rw2 * c, -rw2 * s, 0.0]),
+        )
+
+    def _HigherInside(self, t, n):
+        # d^n/dt^n (cos θ, sin θ) = ω^n (cos(θ + nπ/2), sin(θ + nπ/2)); the yaw is affine in t.
+        angle = self._phase + self._omega * (t - self._t0) + n * _HALF_PI
+        k = self._radius * self._omega**n
+        row = [k * math.cos(angle), k * math.sin(angle)]
+        if self._dim == 3:
+            row.append(0.0)
+        return np.array(row)
+
+
+class Lemniscate(DesiredTrajectory):
+    """A figure-eight ``r_d(t)``: the lemniscate of *Gerono*, closed-form ``ṙ_d``, ``r̈_d``.
+
+    ``x_d = c_x + a sin θ``, ``y_d = c_y + a sin θ cos θ = c_y + (a/2) sin 2θ``,
+    ``θ = phase + ω (t − t0)``, ``ω = 2π / period``. The curve is 2a wide and a tall; it
+    crosses its centre at θ = 0 (heading up-right, velocity ``aω (1, 1)``) and θ = π (up-left,
+    ``aω (−1, 1)``), reaches ``x = c_x ± a`` at θ = π/2, 3π/2, runs the right lobe clockwise
+    and the left lobe counter-clockwise. Its speed never vanishes (it stays between
+    (√7/4) aω and √2 aω), so the tangent heading is defined everywhere.
+
+    Args:
+        center: (c_x, c_y) in W, m.
+        a: half-width a > 0, m.
+        period: time per figure-eight > 0, s.
+        heading: the yaw row φ_d (``dim=3``): ``"tangent"`` (direction of travel, unwrapped:
+            it swings between −5π/4 and π/4 and returns each period, so it stays bounded);
+            ``"constant"`` (held at the initial tangent); or a constant yaw in rad.
+        phase: θ at t0, rad.
+        t0, duration, dim, hold: as for :class:`Circle`.
+    """
+
+    def __init__(
+        self,
+        center,
+        a,
+        period,
+        *,
+        heading="tangent",
+        phase=0.0,
+        t0=0.0,
+        duration=None,
+        dim=3,
+        hold=False,
+    ):
+        owner = "Lemniscate"
+        center = _Vector(owner, "center (c_x, c_y), m", center, size=2)
+        a = _Positive(owner, "a", a, "m")
+        period = _Positive(owner, "period", period, "s")
+        phase = _Scalar(owner, "phase", phase, "rad")
+        t0 = _Scalar(owner, "t0", t0, "s")
+        end = _EndTime(owner, t0, duration)
+        dim = _PlanarDim(owner, dim)
+        tangent, yaw = _Heading(owner, heading, dim, initial_tangent=Lemniscate._TangentYaw(phase))
+        description = (
+            f"Lemniscate(center=[{_Fmt(center[0])}, {_Fmt(center[1])}], a={_Fmt(a)}, "
+            f"period={_Fmt(period)}, heading={heading!r}, phase={_Fmt(phase)}, "
+            f"t0={_Fmt(t0)}, duration={duration!r}, dim={dim}, hold={bool(hold)})"
+        )
+        super().__init__(dim, t0, end, hold, description)
+        self._cx, self._cy = float(center[0]), float(center[1])
+        self._a = a
+        self._omega = 2.0 * math.pi / period
+        self._phase = phase
+        self._t0 = t0
+        self._tangent = tangent
+        self._yaw = yaw
+        self._dim = dim
+
+    @staticmethod
+    def _TangentYaw(theta):
+        # The velocity is aω (u, v), u = cos θ, v = cos 2θ. Its angle stays in [−5π/4, π/4], so
+        # measure it from −π/2 (the angle of (−v, u) minus π/2) to keep it off atan2's cut at ±π.
+        return math.atan2(math.cos(theta), -math.cos(2.0 * theta)) - _HALF_PI
+
+    def _Eval3Inside(self, t):
+        w = self._omega
+        theta = self._phase + w * (t - self._t0)
+        s1 = math.sin(theta)
+        c1 = math.cos(theta)
+        s2 = 2.0 * s1 * c1
+        c2 = c1 * c1 - s1 * s1
+        a = self._a
+        aw = a * w
+        aw2 = aw * w
+        x = (self._cx + a * s1, aw * c1, -aw2 * s1)
+        y = (self._cy + 0.5 * a * s2, aw * c2, -2.0 * aw2 * s2)
+        if self._dim == 2:
+            return np.array([x[0], y[0]]), np.array([x[1], y[1]]), np.array([x[2], y[2]])
+        if self._tangent:
+            # φ = angle of (u, v); with ' = d/dθ: φ' = N / D, N = u v' − v u', D = u² + v²,
+            # φ'' = (N' D − N D') / D², N' = u v'' − v u'', D' = 2 (u u' + v v'). D ≥ 7/16.
+            u, v = c1, c2
+            du, dv = -s1, -2.0 * s2
+            ddu, ddv = -c1, -4.0 * c2
+            n_ = u * dv - v * du
+            d_ = u * u + v * v
+            dn = u * ddv - v * ddu
+            dd = 2.0 * (u * du + v * dv)
+            yaw = math.atan2(u, -v) - _HALF_PI
+            yaw_rate = w * n_ / d_
+            yaw_acc = w * w * (dn * d_ - n_ * dd) / (d_ * d_)
+        else:
+            yaw, yaw_rate, yaw_acc = self._yaw, 0.0, 0.0
+        return (
+            np.array([x[0], y[0], yaw]),
+            np.array([x[1], y[1], yaw_rate]),
+            np.array([x[2], y[2], yaw_acc]),
+        )
+
+    def _HigherInside(self, t, n):
+        w = self._omega
+        theta = self._phase + w * (t - self._t0)
+        row = [
+            self._a * w**n * math.sin(theta + n * _HALF_PI),
+            0.5 * self._a * (2.0 * w) ** n * math.sin(2.0 * theta + n * _HALF_PI),
+        ]
+        if self._dim == 3:
+            row.append(w**n * self._TangentYawDerivative(theta, n) if self._tangent else 0.0)
+        return np.array(row)
+
+    @staticmethod
+    def _TangentYawDerivative(theta, n):
+        """d^n φ / dθ^n, n ≥ 1, of the tangent yaw: the Leibniz rule on φ' D = N.
+
+        In sums of sinusoids, N = u v' − v u' = −(3 sin θ + sin 3θ) / 2 and
+        D = u² + v² = 1 + (cos 2θ + cos 4θ) / 2, whose derivatives of every order are closed
+        form; then q = φ' = N / D has q^(k) = (N^(k) − Σ_{j<k} C(k, j) q^(j) D^(k−j)) / D.
+        """
+
+        def Nk(k):
+            phase = k * _HALF_PI
+            return -0.5 * (3.0 * math.sin(theta + phase) + 3.0**k * math.sin(3.0 * theta + phase))
+
+        def Dk(k):
+            phase = k * _HALF_PI
+            value = 2.0**k * math.cos(2.0 * theta + phase) + 4.0**k * math.cos(4.0 * theta + phase)
+            return 0.5 * value + (1.0 if k == 0 else 0.0)
+
+        d0 = Dk(0)
+        q = []
+        for k in range(n):
+            total = Nk(k)
+            for j in range(k):
+                total -= math.comb(k, j) * q[j] * Dk(k - j)
+            q.append(total / d0)
+        return q[n - 1]
+
+
+# --------------------------------------------------------------------------------------------
+# Any dimension.
+
+
+class PointToPoint(DesiredTrajectory):
+    """A rest-to-rest move ``r_d(t)`` from r0 to r1: the quintic minimum-jerk profile.
+
+    ``r_d = r0 + (r1 − r0) s(τ)``, ``τ = (t − t0) / duration``,
+    ``s = 10τ³ − 15τ⁴ + 6τ⁵``, so ``ṙ_d = r̈_d = 0`` at both ends and the path is the straight
+    segment. Peak ``|ṙ_d| = 1.875 |r1 − r0| / duration`` (at the midpoint), peak
+    ``|r̈_d| = (10/√3) |r1 − r0| / duration²``.
+
+    Args:
+        r0, r1: start and end postures, any dimension p (the same for both), SI units.
+        duration: > 0, s.
+        t0: start time, s.
+        hold: hold r0 before t0 and r1 after ``t0 + duration`` (smooth: the move starts and
+            ends at rest with zero acceleration). Without it the span is
+            ``[t0, t0 + duration]`` only.
+    """
+
+    def __init__(self, r0, r1, duration, *, t0=0.0, hold=False):
+        owner = "PointToPoint"
+        r0 = _Vector(owner, "r0", r0)
+        r1 = _Vector(owner, "r1", r1)
+        if r0.shape != r1.shape:
+            raise ValueError(
+                f"{owner}: r0 and r1 must have the same dimension; got {r0.size} and {r1.size}"
+            )
+        duration = _Positive(owner, "duration", duration, "s")
+        t0 = _Scalar(owner, "t0", t0, "s")
+        description = (
+            f"PointToPoint(r0={r0.tolist()}, r1={r1.tolist()}, duration={_Fmt(duration)}, "
+            f"t0={_Fmt(t0)}, hold={bool(hold)})"
+        )
+        super().__init__(r0.size, t0, t0 + duration, hold, description)
+        self._r0 = r0
+        self._delta = r1 - r0
+        self._t0 = t0
+        self._duration = duration
+        self._duration2 = duration * duration
+
+    def _Eval3Inside(self, t):
+        tau = (t - self._t0) / self._duration
+        u = 1.0 - tau
+        s = tau * tau * tau * (10.0 + tau * (-15.0 + 6.0 * tau))
+        ds = 30.0 * tau * tau * u * u / self._duration
+        dds = 60.0 * tau * u * (1.0 - 2.0 * tau) / self._duration2
+        delta = self._delta
+        return self._r0 + s * delta, ds * delta, dds * delta
+
+    def _HigherInside(self, t, n):
+        tau = (t - self._t0) / self._duration
+        # n-th derivative of Σ c_k τ^k, then d/dt = (1/duration) d/dτ.
+        total = 0.0
+        for k in range(n, len(_MIN_JERK)):
+            total += _MIN_JERK[k] * math.perm(k, n) * tau ** (k - n)
+        return total / self._duration**n * self._delta
+
+
+class Waypoints(DesiredTrajectory):
+    """A C² cubic spline ``r_d(t)`` through way-points, at rest at both ends.
+
+    Drake's ``PiecewisePolynomial.CubicWithContinuousSecondDerivatives`` with zero velocity at
+    the first and last way-point: ``r_d``, ``ṙ_d``, ``r̈_d`` are continuous, ``r⃛_d`` is
+    piecewise constant. ``r̈_d`` is not zero at the ends (so ``hold=True`` steps it to zero).
+    :meth:`piecewise_polynomial` gives the Drake polynomial itself, for a native
+    ``TrajectorySource``.
+
+    Args:
+        times: N ≥ 2 strictly increasing times, s.
+        points: the way-points, shape (N, p): ``points[i]`` is r_d at ``times[i]``
+            (a length-N 1-D array means p = 1). SI units.
+        hold: hold the first point before ``times[0]`` and the last after ``times[-1]``.
+    """
+
+    def __init__(self, times, points, *, hold=False):
+        owner = "Waypoints"
+        times = _Vector(owner, "times", times)
+        if times.size < 2:
+            raise ValueError(f"{owner}: times must hold at least 2 times; got {times.tolist()}")
+        steps = np.diff(times)
+        if np.any(steps <= 0.0):
+            i = int(np.argmax(steps <= 0.0))
+            raise ValueError(
+                f"{owner}: times must be strictly increasing; got times[{i}] = {times[i]!r} "
+                f"then times[{i + 1}] = {times[i + 1]!r}"
+            )
+        try:
+            points = np.array(points, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(
+                f"{owner}: points must be an (N, p) array of real numbers, one row per time "
+                f"(N = {times.size}); got {points!r}"
+            ) from None
+        if points.ndim == 1:
+            points = points.reshape(-1, 1)
+        if points.ndim != 2 or points.shape[0] != times.size or points.shape[1] == 0:
+            hint = ""
+            if points.ndim == 2 and points.shape[1] == times.size:
+                hint = " (one column per time was given: pass points.T)"
+            raise ValueError(
+                f"{owner}: points must have shape (N, p) = ({times.size}, p), one row per "
+                f"time; got shape {points.shape}{hint}"
+            )
+        if not np.all(np.isfinite(points)):
+            raise ValueError(f"{owner}: points must be finite; got {points.tolist()}")
+        p = points.shape[1]
+        zero = np.zeros(p)
+        pp = PiecewisePolynomial.CubicWithContinuousSecondDerivatives(times, points.T, zero, zero)
+        description = (
+            f"Waypoints(times={times.tolist()}, points=<{times.size} x {p}>, hold={bool(hold)})"
+        )
+        super().__init__(p, times[0], times[-1], hold, description)
+        self._pp = pp
+
+    def piecewise_polynomial(self):
+        """A copy of the underlying Drake ``PiecewisePolynomial`` (it clamps, never raises,
+        outside its span)."""
+        return self._pp.Clone()
+
+    def _Eval3Inside(self, t):
+        pp = self._pp
+        return pp.value(t)[:, 0], pp.EvalDerivative(t, 1)[:, 0], pp.EvalDerivative(t, 2)[:, 0]
+
+    def _HigherInside(self, t, n):
+        return self._pp.EvalDerivative(t, n)[:, 0]
+
+
+class Constant(DesiredTrajectory):
+    """A constant ``r_d(t) = r`` (regulation), ``ṙ_d = r̈_d = 0``.
+
+    Args:
+        r: the posture, any dimension p, SI units.
+        t0: start time, s.
+        duration: length of the span, s, or None for no end.
+        hold: hold r before t0 (and after the end, if any).
+    """
+
+    def __init__(self, r, *, t0=0.0, duration=None, hold=False):
+        owner = "Constant"
+        r = _Vector(owner, "r", r)
+        t0 = _Scalar(owner, "t0", t0, "s")
+        end = _EndTime(owner, t0, duration)
+        description = (
+            f"Constant(r={r.tolist()}, t0={_Fmt(t0)}, duration={duration!r}, hold={bool(hold)})"
+        )
+        super().__init__(r.size, t0, end, hold, description)
+        self._r = r
+
+    def _Eval3Inside(self, t):
+        return self._r.copy(), np.zeros(self._rows), np.zeros(self._rows)
+
+    def _HigherInside(self, t, n):
+        return np.zeros(self._rows)
+
+
+# --------------------------------------------------------------------------------------------
+# The controller's entry point.
+
+
+def EvalDesired(traj, t):
+    """``(r_d, ṙ_d, r̈_d)`` at time t (s), the desired posture and its rates of eqs. 10-11.
+
+    Args:
+        traj: a :class:`DesiredTrajectory` (closed-form fast path, no C++ round trip) or any
+            Drake ``Trajectory`` with one column and derivatives (e.g. a
+            ``PiecewisePolynomial``: value and two ``EvalDerivative`` calls).
+        t: the time, s.
+
+    Returns:
+        Three new 1-D float arrays of length p = ``traj.rows()``, in the task's SI units.
+
+    Raises:
+        ValueError: t is NaN, or outside ``[traj.start_time(), traj.end_time()]`` (beyond a
+            relative 1e-12) and the trajectory does not hold (a plain Drake trajectory never
+            does), or traj has several columns or no derivatives.
+    """
+    if isinstance(traj, DesiredTrajectory):
+        return traj._eval3(t)
+    return _EvalDrakeTrajectory(traj, t)
+
+
+def _EvalDrakeTrajectory(traj, t):
+    if not isinstance(traj, Trajectory):
+        raise TypeError(
+            f"EvalDesired: traj must be a pydrake.trajectories.Trajectory; got {type(traj)!r}"
+        )
+    start, end = traj.start_time(), traj.end_time()
+    if not start <= t <= end:
+        try:
+            t = float(t)
+        except (TypeError, ValueError):
+            raise ValueError(f"EvalDesired: time must be a real number (s); got {t!r}") from None
+        if math.isnan(t):
+            raise ValueError(f"EvalDesired: time t = nan is not a number ({traj!r})")
+        tolerance = _TIME_TOLERANCE * max(1.0, abs(t))
+        if start - tolerance <= t < start:
+            t = start
+        elif end < t <= end + tolerance:
+            t = end
+        else:
+            raise ValueError(
+                f"EvalDesired: time t = {t!r} s is outside the span [{start!r}, {end!r}] s "
+                f"of {traj!r}; Drake would silently clamp it. Make the trajectory cover the "
+                "simulated time, or use an mm_drake.trajectories trajectory with hold=True."
+            )
+    r_d = traj.value(t)
+    if r_d.shape[1] != 1:
+        raise ValueError(
+            f"EvalDesired: the trajectory must be a column (p x 1); {traj!r} has shape {r_d.shape}"
+        )
+    try:
+        return r_d[:, 0], traj.EvalDerivative(t, 1)[:, 0], traj.EvalDerivative(t, 2)[:, 0]
+    except RuntimeError as e:
+        if not traj.has_derivative():
+            raise ValueError(
+                f"EvalDesired: {traj!r} has no derivatives (has_derivative() is False); "
+                "ṙ_d and r̈_d are needed"
+            ) from e
+        raise
