@@ -134,7 +134,14 @@ def SnapTrig(angle: float) -> tuple[float, float]:
 
 
 def ToArray(values, kind: str) -> np.ndarray:
-    """A numpy array of the scalar kind from nested lists (float64 or object)."""
+    """A numpy array of the scalar kind from nested lists: float64, or an object array whose
+    every entry is an AutoDiffXd (constants get empty derivatives) or an Expression."""
     if kind == ScalarKind.FLOAT:
         return np.array(values, dtype=np.float64)
-    return np.array(values, dtype=object)
+    out = np.array(values, dtype=object)
+    cls = AutoDiffXd if kind == ScalarKind.AUTODIFF else Expression
+    flat = out.reshape(-1)
+    for i, v in enumerate(flat):
+        if not isinstance(v, cls):
+            flat[i] = cls(float(v)) if not isinstance(v, Variable) else Expression(v)
+    return out

@@ -1,0 +1,314 @@
+"""Model checks against independent references, as a table: check, largest error, tolerance,
+pass.
+
+Each check compares one model quantity with something computed another way: Drake's
+AutoDiffXd derivatives, central finite differences, Drake's MultibodyPlant on the URDF, the
+closed form of ``shared/paper/NOTES.md``. The same functions back the test suite, the main job
+and ``mm-drake verify``; the tests also assert each one directly.
+
+Tolerances (why they are what they are):
+
+- ``TOL_EXACT = 1e-12``: two exact formulas evaluated in double precision on quantities of
+  size ~1 (lengths < 1 m, |q| < π or a few m) agree to a few hundred ulps (~1e-14); 1e-12
+  leaves margin without hiding a wrong term (any modelling error is >= 1e-4 here).
+- ``TOL_FD = 1e-8``: central differences with step h = 1e-6 have truncation error
+  h²/6 |f'''| ~ 2e-13 and round-off ~ ε |f| / h ~ 2e-10 for |f| ~ 1.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, ExtractValue, InitializeAutoDiff
+
+__all__ = [
+    "CheckResult",
+    "TOL_EXACT",
+    "TOL_FD",
+    "RandomConfigurations",
+    "AutoDiffJacobian",
+    "CheckJacobianAgainstAutoDiff",
+    "CheckJacobianAgainstFiniteDifferences",
+    "CheckAgainstMultibodyPlant",
+    "CheckConstraintAnnihilation",
+    "CheckBEqualsJrS",
+    "CheckBdotEtaAgainstAutoDiff",
+    "CheckSymbolicEndEffectorPosition",
+    "CheckCompiledAgainstGeneric",
+    "CheckConventionsAgree",
+    "RunKinematicChecks",
+    "FormatChecks",
+]
+
+TOL_EXACT = 1e-12
+TOL_FD = 1e-8
+_FD_STEP = 1e-6
+
+
+@dataclass
+class CheckResult:
+    """One row of the verification table."""
+
+    name: str
+    max_error: float
+    tolerance: float
+    samples: int
+    reference: str
+    #: "upper": pass if max_error <= tolerance; "lower": the row reports a smallest value
+    #: (e.g. a singular value) that must stay >= tolerance.
+    bound: str = "upper"
+
+    @property
+    def passed(self) -> bool:
+        if not np.isfinite(self.max_error):
+            return False
+        if self.bound == "lower":
+            return bool(self.max_error >= self.tolerance)
+        return bool(self.max_error <= self.tolerance)
+
+    def as_dict(self) -> dict:
+        out = asdict(self)
+        out["passed"] = self.passed
+        return out
+
+
+def RandomConfigurations(model, num: int, seed: int = 0) -> np.ndarray:
+    """num random q: revolute joints uniform in [-π, π], prismatic in [-2, 2] m."""
+    rng = np.random.default_rng(seed)
+    high = np.array([np.pi if j.is_revolute else 2.0 for j in model.chain.joints])
+    return rng.uniform(-high, high, size=(num, len(high)))
+
+
+def RandomActuatorVelocities(model, num: int, seed: int = 1) -> np.ndarray:
+    """num random η, uniform in [-1, 1] (m/s, rad/s)."""
+    return np.random.default_rng(seed).uniform(-1.0, 1.0, size=(num, model.num_actuators()))
+
+
+def _Vee(W):
+    return np.array([W[2, 1] - W[1, 2], W[0, 2] - W[2, 0], W[1, 0] - W[0, 1]]) / 2.0
+
+
+def AutoDiffJacobian(model, q, frame="E") -> np.ndarray:
+    """The geometric Jacobian by differentiating FK with AutoDiffXd: translational rows are
+    ∂p/∂q; column i of the rotational rows is vee((∂R/∂q_i) Rᵀ)."""
+    q_ad = InitializeAutoDiff(np.asarray(q, dtype=float)).reshape(-1)
+    X = model.chain.CalcFramePose(q_ad, frame)
+    p = X.translation()
+    R = X.rotation().matrix()
+    n = len(q)
+    Jv = ExtractGradient(p)
+    R_val = ExtractValue(R)
+    dR = np.array([[r.derivatives() if r.derivatives().size else np.zeros(n) for r in row]
+                   for row in R])  # 3 x 3 x n
+    Jw = np.column_stack([_Vee(dR[:, :, i] @ R_val.T) for i in range(n)])
+    return np.vstack([Jw, Jv])
+
+
+def CheckJacobianAgainstAutoDiff(model, num: int = 200, seed: int = 0) -> CheckResult:
+    """J (geometric method) = AutoDiffXd derivative of FK, every frame {1}…{n} and E."""
+    frames = list(range(1, model.num_positions() + 1)) + ["E"]
+    err = 0.0
+    for q in RandomConfigurations(model, num, seed):
+        for frame in frames:
+            err = max(err, np.max(np.abs(model.CalcJacobian(q, frame)
+                                         - AutoDiffJacobian(model, q, frame))))
+    return CheckResult("J = AutoDiffXd d(FK)/dq, all frames", err, TOL_EXACT,
+                       num * len(frames), "Drake AutoDiffXd")
+
+
+def CheckJacobianAgainstFiniteDifferences(model, num: int = 100, seed: int = 2) -> CheckResult:
+    """J = central finite differences of FK (translation; rotation via ΔR Rᵀ), all frames."""
+    frames = list(range(1, model.num_positions() + 1)) + ["E"]
+    n = model.num_positions()
+    h = _FD_STEP
+    err = 0.0
+    for q in RandomConfigurations(model, num, seed):
+        for frame in frames:
+            J = model.CalcJacobian(q, frame)
+            X = model.chain.CalcFramePose(q, frame)
+            R = X.rotation().matrix()
+            for i in range(n):
+                dq = np.zeros(n)
+                dq[i] = h
+                Xp = model.chain.CalcFramePose(q + dq, frame)
+                Xm = model.chain.CalcFramePose(q - dq, frame)
+                dp = (Xp.translation() - Xm.translation()) / (2 * h)
+                dR = (Xp.rotation().matrix() - Xm.rotation().matrix()) / (2 * h)
+                col = np.concatenate([_Vee(dR @ R.T), dp])
+                err = max(err, np.max(np.abs(col - J[:, i])))
+    return CheckResult("J = central finite differences, all frames", err, TOL_FD,
+                       num * len(frames), f"central differences, h = {h:g}")
+
+
+def CheckAgainstMultibodyPlant(model, dynamics=None, num: int = 200, seed: int = 3):
+    """X_WE and J of the end effector = Drake's MultibodyPlant on the URDF
+    (CalcPoseInWorld / CalcJacobianSpatialVelocity w.r.t. q̇). Returns two results."""
+    if dynamics is None:
+        from mm_drake.multibody import LoadMobileManipulatorPlant, MultibodyDynamics
+
+        dynamics = MultibodyDynamics(LoadMobileManipulatorPlant())
+    err_X = err_J = 0.0
+    for q in RandomConfigurations(model, num, seed):
+        X = model.CalcEndEffectorPose(q).GetAsMatrix4()
+        X_mbp = dynamics.CalcFramePose(q).GetAsMatrix4()
+        err_X = max(err_X, np.max(np.abs(X - X_mbp)))
+        err_J = max(err_J, np.max(np.abs(model.CalcJacobian(q) - dynamics.CalcFrameJacobian(q))))
+    return [
+        CheckResult("X_WE = MultibodyPlant (URDF)", err_X, TOL_EXACT, num,
+                    "MultibodyPlant.CalcPoseInWorld"),
+        CheckResult("J_E = MultibodyPlant (URDF)", err_J, TOL_EXACT, num,
+                    "MultibodyPlant.CalcJacobianSpatialVelocity"),
+    ]
+
+
+def CheckConstraintAnnihilation(model, num: int = 500, seed: int = 4):
+    """Aᵀ S = 0 (eq. 3) and S has full column rank m (smallest singular value reported)."""
+    err = 0.0
+    sigma_min = np.inf
+    for q in RandomConfigurations(model, num, seed):
+        A, S = model.CalcA(q), model.CalcS(q)
+        if A.size:
+            err = max(err, np.max(np.abs(A.T @ S)))
+        sigma_min = min(sigma_min, np.linalg.svd(S, compute_uv=False)[-1])
+    # Full column rank: the smallest singular value over all samples stays >= 1e-6 (for the
+    # paper's S, whose columns are orthonormal, it is 1).
+    return [
+        CheckResult("A^T S = 0 (eq. 3)", err, TOL_EXACT, num, "matrix product"),
+        CheckResult("S full column rank: min sigma(S) (lower bound)", sigma_min, 1e-6, num,
+                    "SVD", bound="lower"),
+    ]
+
+
+def _AutoDiffPostureJacobian(model, q):
+    q_ad = InitializeAutoDiff(np.asarray(q, dtype=float)).reshape(-1)
+    return ExtractGradient(model.CalcPosture(q_ad))
+
+
+def CheckBEqualsJrS(model, num: int = 200, seed: int = 5) -> CheckResult:
+    """B(q) = J_r(q) S(q) (eq. 6), with J_r = AutoDiffXd ∂f/∂q of the posture r = f(q)."""
+    err = 0.0
+    for q in RandomConfigurations(model, num, seed):
+        Jr = _AutoDiffPostureJacobian(model, q)
+        err = max(err, np.max(np.abs(model.CalcB(q) - Jr @ model.CalcS(q))))
+    return CheckResult("B = J_r S, J_r by AutoDiffXd (eq. 6)", err, TOL_EXACT, num,
+                       "Drake AutoDiffXd")
+
+
+def CheckBdotEtaAgainstAutoDiff(model, num: int = 200, seed: int = 6) -> CheckResult:
+    """Ḃη = (d/dt B(q(t))) η along q̇ = S η, the time derivative taken with AutoDiffXd."""
+    err = 0.0
+    etas = RandomActuatorVelocities(model, num, seed)
+    for q, eta in zip(RandomConfigurations(model, num, seed), etas):
+        qdot = model.CalcQdot(q, eta)
+        q_ad = np.array([AutoDiffXd(qi, np.array([vi])) for qi, vi in zip(q, qdot)],
+                        dtype=object)
+        B_ad = model.CalcB(q_ad)
+        Bdot = np.array([[b.derivatives()[0] if b.derivatives().size else 0.0 for b in row]
+                         for row in B_ad])
+        err = max(err, np.max(np.abs(model.CalcBdotTimesEta(q, eta) - Bdot @ eta)))
+    return CheckResult("Bdot eta = d/dt B along qdot = S eta", err, TOL_EXACT, num,
+                       "Drake AutoDiffXd")
+
+
+def PaperClosedFormEndEffector(q) -> np.ndarray:
+    """NOTES.md's closed form for the paper's robot: (x_E, y_E, z_E, φ_E)."""
+    import math
+
+    x, y, phi, t4, t5 = (float(v) for v in q)
+    return np.array([
+        x + 0.150 * math.cos(phi + t4) + 0.168 * math.cos(phi + t4 + t5),
+        y + 0.150 * math.sin(phi + t4) + 0.168 * math.sin(phi + t4 + t5),
+        0.237,
+        phi + t4 + t5,
+    ])
+
+
+def CheckSymbolicEndEffectorPosition(model, num: int = 100, seed: int = 7) -> CheckResult:
+    """The symbolic p_WE(q) of the paper's robot equals NOTES.md's closed form: structurally
+    (the difference simplifies to 0) and numerically at random q."""
+    from pydrake.symbolic import cos, sin
+
+    from mm_drake.printing import SymbolicModel
+
+    terms = SymbolicModel(model)
+    x, y, phi, t4, t5 = terms.q
+    closed = [x + 0.150 * cos(phi + t4) + 0.168 * cos(phi + t4 + t5),
+              y + 0.150 * sin(phi + t4) + 0.168 * sin(phi + t4 + t5)]
+    structural = all((terms.p_WE_W[i] - closed[i]).Expand().EqualTo(0.0) for i in range(2))
+    err = 0.0 if structural else np.inf
+    for q in RandomConfigurations(model, num, seed):
+        env = dict(zip(terms.q, q))
+        p = np.array([e.Evaluate(env) for e in terms.p_WE_W])
+        err = max(err, np.max(np.abs(p - PaperClosedFormEndEffector(q)[:3])))
+    return CheckResult("symbolic p_WE(q) = NOTES.md closed form", err, TOL_EXACT, num,
+                       "closed form (structural + numeric)")
+
+
+def CheckCompiledAgainstGeneric(model, num: int = 200, seed: int = 8) -> CheckResult:
+    """The compiled float (r, B, Ḃη) equals the generic scalar implementation."""
+    f = model.GetCompiledTaskKinematics()
+    if f is None:
+        return CheckResult("compiled (r, B, Bdot eta) = generic", 0.0, TOL_EXACT, 0,
+                           "no compiled form for this task")
+    err = 0.0
+    p, m = model.num_task_coordinates(), model.num_actuators()
+    etas = RandomActuatorVelocities(model, num, seed)
+    for q, eta in zip(RandomConfigurations(model, num, seed), etas):
+        r, B, Bde = f(q, eta)
+        r0, B0, Bde0 = model.CalcTaskKinematics(q, eta)
+        err = max(err, np.max(np.abs(model.WrapPostureError(np.array(r) - r0))),
+                  np.max(np.abs(np.reshape(B, (p, m)) - B0)), np.max(np.abs(np.array(Bde) - Bde0)))
+    return CheckResult("compiled (r, B, Bdot eta) = generic", err, TOL_EXACT, num,
+                       "generic scalar code")
+
+
+def CheckConventionsAgree(model_a, model_b, num: int = 200, seed: int = 9) -> CheckResult:
+    """Two descriptions of one robot (e.g. standard and modified DH) give the same X_WE, J."""
+    err = 0.0
+    for q in RandomConfigurations(model_a, num, seed):
+        err = max(err,
+                  np.max(np.abs(model_a.CalcEndEffectorPose(q).GetAsMatrix4()
+                                - model_b.CalcEndEffectorPose(q).GetAsMatrix4())),
+                  np.max(np.abs(model_a.CalcJacobian(q) - model_b.CalcJacobian(q))))
+    return CheckResult(f"{model_a.chain.convention} DH = {model_b.chain.convention} DH (X_WE, J)",
+                       err, TOL_EXACT, num, "second DH table")
+
+
+def RunKinematicChecks(model=None, quick: bool = False) -> list[CheckResult]:
+    """Every kinematic check on a model (default: the paper's robot)."""
+    from mm_drake.robots import PioneerCyton5Dof
+
+    model = model or PioneerCyton5Dof()
+    scale = 0.25 if quick else 1.0
+    n = lambda k: max(10, int(k * scale))  # noqa: E731
+    results = [
+        CheckJacobianAgainstAutoDiff(model, n(200)),
+        CheckJacobianAgainstFiniteDifferences(model, n(100)),
+        *CheckAgainstMultibodyPlant(model, num=n(200)),
+        *CheckConstraintAnnihilation(model, n(500)),
+        CheckBEqualsJrS(model, n(200)),
+        CheckBdotEtaAgainstAutoDiff(model, n(200)),
+        CheckCompiledAgainstGeneric(model, n(200)),
+    ]
+    if isinstance(model, PioneerCyton5Dof):
+        results.append(CheckSymbolicEndEffectorPosition(model, n(100)))
+        other = PioneerCyton5Dof(task=model.task, convention=(
+            "modified" if model.chain.convention == "standard" else "standard"))
+        results.append(CheckConventionsAgree(model, other, n(200)))
+    return results
+
+
+def FormatChecks(results) -> str:
+    """The verification table as text."""
+    width = max(len(r.name) for r in results)
+    lines = [f"{'check':<{width}}  {'largest error':>13}  {'tolerance':>9}  {'samples':>7}  pass",
+             "-" * (width + 42)]
+    for r in results:
+        lines.append(f"{r.name:<{width}}  {r.max_error:>13.3e}  {r.tolerance:>9.1e}  "
+                     f"{r.samples:>7d}  {'yes' if r.passed else 'NO'}")
+    failed = [r.name for r in results if not r.passed]
+    lines.append("-" * (width + 42))
+    lines.append(f"{len(results) - len(failed)} of {len(results)} checks passed"
+                 + (f"; FAILED: {', '.join(failed)}" if failed else ""))
+    return "\n".join(lines)
