@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, InitializeAutoDiff
 from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.symbolic import Expression, Variable
+from pydrake.symbolic import Variable
 
 from mm_drake import verification as V
 from mm_drake.bases import DifferentialDriveBase, OmnidirectionalBase
