@@ -21,7 +21,7 @@ from abc import ABC, abstractmethod
 
 from mm_drake.chain import PRISMATIC, REVOLUTE
 
-__all__ = ["WheeledBase", "DifferentialDriveBase", "OmnidirectionalBase"]
+__all__ = ["WheeledBase", "DifferentialDriveBase", "OmnidirectionalBase", "CarLikeBase"]
 
 
 class WheeledBase(ABC):
@@ -38,6 +38,20 @@ class WheeledBase(ABC):
     def num_actuators(self) -> int:
         """m_b = n_b - k: how many actuator velocities drive the base."""
         return self.num_positions() - self.num_constraints()
+
+    def num_chain_positions(self) -> int:
+        """How many of the base's coordinates are joints of the chain (the first ones of q_b;
+        3 for the planar pose). The others (e.g. a car's steering angle) move no frame of the
+        chain; the model appends them at the end of q."""
+        return self.num_positions()
+
+    def extra_position_names(self) -> tuple[str, ...]:
+        """Names of the base's coordinates that are not chain joints."""
+        return ()
+
+    def extra_position_ranges(self) -> tuple[float, ...]:
+        """Half-widths of the ranges to sample those coordinates in (for the model's checks)."""
+        return ()
 
     @abstractmethod
     def pose_indices(self) -> tuple[int, int, int]:
@@ -167,3 +181,77 @@ class OmnidirectionalBase(WheeledBase):
         s, c = sin(q_b[2]), cos(q_b[2])
         w = eta_b[2]
         return [[-s * w, -c * w, 0.0], [c * w, -s * w, 0.0], [0.0, 0.0, 0.0]]
+
+
+class CarLikeBase(WheeledBase):
+    """A car-like (kinematic bicycle) base: q_b = (x, y, φ, δ), η_b = (v, δ̇).
+
+    (x, y) is the midpoint of the rear axle, φ the heading, δ the steering angle of the
+    (virtual, central) front wheel at ``wheelbase`` L ahead. δ moves no frame of the chain, so
+    it is not a chain joint: the model appends it at the end of q. Two constraints: neither
+    axle slips sideways,
+
+        ẋ sin φ - ẏ cos φ = 0,    ẋ sin(φ+δ) - ẏ cos(φ+δ) - L cos δ · φ̇ = 0,
+
+    and S_b = [[cos φ, 0], [sin φ, 0], [tan δ / L, 0], [0, 1]] (v the rear axle's speed).
+    S_b is singular at δ = ±π/2 (the front wheel across the car): |δ| < ``max_steering`` is
+    the range sampled by the model's checks.
+    """
+
+    def __init__(self, wheelbase: float, max_steering: float = 0.6):
+        for name, value in (("wheelbase", wheelbase), ("max_steering", max_steering)):
+            if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+                raise ValueError(f"{name} must be a positive finite number; got {value!r}")
+        if max_steering >= math.pi / 2:
+            raise ValueError(f"max_steering must be < π/2 rad; got {max_steering!r}")
+        self._L = float(wheelbase)
+        self._max_steering = float(max_steering)
+
+    @property
+    def wheelbase(self) -> float:
+        return self._L
+
+    def num_positions(self) -> int:
+        return 4
+
+    def num_chain_positions(self) -> int:
+        return 3
+
+    def num_constraints(self) -> int:
+        return 2
+
+    def pose_indices(self):
+        return (0, 1, 2)
+
+    def joint_kinds(self):
+        return (PRISMATIC, PRISMATIC, REVOLUTE)
+
+    def extra_position_names(self):
+        return ("delta",)
+
+    def extra_position_ranges(self):
+        return (self._max_steering,)
+
+    def actuator_velocity_names(self):
+        return ("v", "deltadot")
+
+    def CalcA(self, q_b, sin, cos):
+        phi, delta = q_b[2], q_b[3]
+        return [[sin(phi), sin(phi + delta)], [-cos(phi), -cos(phi + delta)],
+                [0.0, -self._L * cos(delta)], [0.0, 0.0]]
+
+    def CalcS(self, q_b, sin, cos):
+        phi, delta = q_b[2], q_b[3]
+        return [[cos(phi), 0.0], [sin(phi), 0.0], [sin(delta) / (cos(delta) * self._L), 0.0],
+                [0.0, 1.0]]
+
+    def CalcSdot(self, q_b, eta_b, sin, cos):
+        phi, delta = q_b[2], q_b[3]
+        v, delta_dot = eta_b[0], eta_b[1]
+        cd = cos(delta)
+        phi_dot = v * sin(delta) / (cd * self._L)
+        return [[-sin(phi) * phi_dot, 0.0], [cos(phi) * phi_dot, 0.0],
+                [delta_dot / (cd * cd * self._L), 0.0], [0.0, 0.0]]
+
+    def description(self) -> str:
+        return f"CarLikeBase(wheelbase={self._L:g} m)"

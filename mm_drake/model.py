@@ -54,16 +54,23 @@ class MobileManipulatorModel:
         self._base = base
         self._task = MakeTaskPosture(task)
         self.name = name or "mobile manipulator"
-        self._n = chain.num_joints()
+        # q = [base coordinates that are chain joints (nbc); arm joints; base coordinates
+        # that are not chain joints (e.g. a steering angle), appended at the end].
+        self._n_chain = chain.num_joints()
+        self._nbc = base.num_chain_positions()
+        self._n_extra = base.num_positions() - self._nbc
+        self._n = self._n_chain + self._n_extra
         self._nb = base.num_positions()
         self._k = base.num_constraints()
         self._mb = base.num_actuators()
-        self._m = self._mb + (self._n - self._nb)
+        self._m = self._mb + (self._n_chain - self._nbc)
         self._p = self._task.size()
-        self._e_index = self._n + 1
+        self._e_index = self._n_chain + 1
+        # Row of q for each base coordinate (in the base's order).
+        self._base_rows = list(range(self._nbc)) + list(range(self._n_chain, self._n))
         self._CheckBaseMatchesChain()
         names = list(base.actuator_velocity_names())
-        names += [f"{s}dot" for s in chain.joint_names()[self._nb:]]
+        names += [f"{s}dot" for s in chain.joint_names()[self._nbc:]]
         self._eta_names = tuple(names)
         self._CheckTaskIsReachable()
 
@@ -92,12 +99,19 @@ class MobileManipulatorModel:
         """m = n - k: actuator velocities η."""
         return self._m
 
+    def position_sampling_ranges(self) -> np.ndarray:
+        """Half-widths for sampling q in checks: π for revolute joints, 2 m for prismatic
+        ones, the base's own ranges for its coordinates outside the chain."""
+        return np.array([np.pi if j.kind == REVOLUTE else 2.0 for j in self._chain.joints]
+                        + list(self._base.extra_position_ranges()))
+
     def num_task_coordinates(self) -> int:
         """p: task posture coordinates r."""
         return self._p
 
     def position_names(self) -> tuple[str, ...]:
-        return self._chain.joint_names()
+        """Names of q: the chain's joints, then the base's coordinates outside the chain."""
+        return self._chain.joint_names() + tuple(self._base.extra_position_names())
 
     def actuator_velocity_names(self) -> tuple[str, ...]:
         return self._eta_names
@@ -111,9 +125,9 @@ class MobileManipulatorModel:
 
     # ---- checks at construction ---------------------------------------------------------
     def _CheckBaseMatchesChain(self):
-        nb, n = self._nb, self._n
+        nb, n = self._nbc, self._n_chain
         if nb > n:
-            raise ValueError(f"the base has {nb} coordinates but the chain only {n} joints")
+            raise ValueError(f"the base has {nb} chain coordinates but the chain only {n} joints")
         kinds = self._base.joint_kinds()
         for i, (want, joint) in enumerate(zip(kinds, self._chain.joints)):
             if joint.kind != want:
@@ -121,7 +135,7 @@ class MobileManipulatorModel:
                     f"chain joint {i + 1} ({self._chain.joint_names()[i]!r}) is {joint.kind} but "
                     f"{self._base.description()} needs a {want} joint there"
                 )
-        J0 = self._chain.CalcJacobian(np.zeros(n), "E")
+        J0 = self._chain.CalcJacobian(np.zeros(n), "E")  # chain joints only
         ix, iy, iphi = self._base.pose_indices()
         expected = {ix: (3, [1, 0, 0], "translate along the world's X"),
                     iy: (3, [0, 1, 0], "translate along the world's Y"),
@@ -143,7 +157,7 @@ class MobileManipulatorModel:
                 f"velocities; choose a task with at most {m} coordinates"
             )
         rng = np.random.default_rng(0)
-        lows = np.array([-np.pi if j.kind == REVOLUTE else -2.0 for j in self._chain.joints])
+        lows = -self.position_sampling_ranges()
         moved = np.zeros(p, dtype=bool)
         best_rank = 0
         for _ in range(_RANK_SAMPLES):
@@ -186,17 +200,35 @@ class MobileManipulatorModel:
         """A(q) (n x k): the constraints A(q)^T q̇ = 0 (eq. 7; eq. 12 for the paper's robot)."""
         q, kind = self._Q(q)
         sin, cos = SinCosFor(kind)
-        A_b = self._base.CalcA(q[: self._nb], sin, cos)
-        rows = [list(r) for r in A_b] + [[0.0] * self._k for _ in range(self._n - self._nb)]
         if self._k == 0:
             return np.zeros((self._n, 0)) if kind == ScalarKind.FLOAT else np.empty(
                 (self._n, 0), dtype=object)
-        return ToArray(rows, kind)
+        A_b = self._base.CalcA(self._BaseQ(q), sin, cos)
+        return ToArray(self._ScatterBaseRows(A_b, self._k), kind)
+
+    def _BaseQ(self, q):
+        """The base's coordinates q_b, in the base's order."""
+        if not self._n_extra:
+            return q[: self._nbc]
+        return [q[i] for i in self._base_rows]
+
+    def _ScatterBaseRows(self, rows_b, width, arm_identity_offset=None):
+        """n rows of ``width`` entries: the base's rows at their q indices, the arm's rows zero
+        (or, with ``arm_identity_offset``, the identity block starting at that column)."""
+        rows = [None] * self._n
+        for row_b, i in zip(rows_b, self._base_rows):
+            rows[i] = list(row_b) + [0.0] * (width - len(row_b))
+        for a, i in enumerate(range(self._nbc, self._n_chain)):
+            row = [0.0] * width
+            if arm_identity_offset is not None:
+                row[arm_identity_offset + a] = 1.0
+            rows[i] = row
+        return rows
 
     def _SRows(self, q, kind):
         sin, cos = SinCosFor(kind)
-        S_b = self._base.CalcS(q[: self._nb], sin, cos)
-        return _BlockDiagIdentity(S_b, self._nb, self._mb, self._n, self._m)
+        S_b = self._base.CalcS(self._BaseQ(q), sin, cos)
+        return self._ScatterBaseRows(S_b, self._m, self._mb)
 
     def CalcS(self, q) -> np.ndarray:
         """S(q) (n x m) = blockdiag(S_b(q), I): q̇ = S(q) η (eqs. 2 and 6)."""
@@ -207,10 +239,8 @@ class MobileManipulatorModel:
         """Ṡ(q, η) (n x m): the time derivative of S along q̇ = S η (used in eq. 8's m)."""
         q, eta, kind = self._QEta(q, eta)
         sin, cos = SinCosFor(kind)
-        Sd_b = self._base.CalcSdot(q[: self._nb], eta[: self._mb], sin, cos)
-        rows = [list(r) + [0.0] * (self._m - self._mb) for r in Sd_b]
-        rows += [[0.0] * self._m for _ in range(self._n - self._nb)]
-        return ToArray(rows, kind)
+        Sd_b = self._base.CalcSdot(self._BaseQ(q), eta[: self._mb], sin, cos)
+        return ToArray(self._ScatterBaseRows(Sd_b, self._m), kind)
 
     def CalcQdot(self, q, eta) -> np.ndarray:
         """q̇ = S(q) η (eq. 2)."""
@@ -219,21 +249,39 @@ class MobileManipulatorModel:
         return ToArray([_Dot(row, eta) for row in S], kind)
 
     # ---- forward kinematics and the geometric Jacobian ---------------------------------
+    def _ChainQ(self, q):
+        q, kind = self._Q(q)
+        return q[: self._n_chain], kind
+
     def CalcFramePoses(self, q) -> list:
         """X_W0 … X_Wn, X_WE (see ``SerialChain.CalcFramePoses``)."""
-        return self._chain.CalcFramePoses(q)
+        return self._chain.CalcFramePoses(self._ChainQ(q)[0])
+
+    def CalcFramePose(self, q, frame="E"):
+        """X_WF of one frame (0 … n or "E")."""
+        return self._chain.CalcFramePose(self._ChainQ(q)[0], frame)
 
     def CalcEndEffectorPose(self, q):
         """X_WE: the end-effector pose in the world (RigidTransform_[T])."""
-        return self._chain.CalcFramePose(q, "E")
+        return self._chain.CalcFramePose(self._ChainQ(q)[0], "E")
 
     def CalcJacobian(self, q, frame="E") -> np.ndarray:
         """J = Jq_V_WF (6 x n): geometric Jacobian of a frame, rows [ω; v], in W, w.r.t. q̇
-        (eq. 5 by the geometric method). ``frame`` is 0 … n or "E" (default)."""
-        return self._chain.CalcJacobian(q, frame)
+        (eq. 5 by the geometric method). ``frame`` is 0 … n or "E" (default). Columns of base
+        coordinates outside the chain (a steering angle) are zero."""
+        q_chain, kind = self._ChainQ(q)
+        J = self._chain.CalcJacobian(q_chain, frame)
+        if self._n_extra:
+            J = np.hstack([J, np.zeros((6, self._n_extra), dtype=J.dtype)])
+            if kind != ScalarKind.FLOAT:
+                J = ToArray(J.tolist(), kind)
+        return J
 
     # ---- posture kinematics (eqs. 4-6) ---------------------------------------------------
     def _Point(self, q, qdot, kind):
+        if self._n_extra:
+            q = q[: self._n_chain]
+            qdot = None if qdot is None else qdot[: self._n_chain]
         return self._chain.EvalPointKinematics(q, qdot, self._e_index, kind)
 
     def CalcPosture(self, q) -> np.ndarray:
@@ -244,8 +292,11 @@ class MobileManipulatorModel:
                        kind)
 
     def _JrRows(self, d, kind):
-        return self._task.CalcJacobianRows(d["R"], d["p"], d["Jw"], d["Jv"], AtanFor(kind),
+        rows = self._task.CalcJacobianRows(d["R"], d["p"], d["Jw"], d["Jv"], AtanFor(kind),
                                            SqrtFor(kind))
+        if self._n_extra:
+            rows = [list(row) + [0.0] * self._n_extra for row in rows]
+        return rows
 
     def CalcPostureJacobian(self, q) -> np.ndarray:
         """J_r = ∂f/∂q (p x n), the task posture's Jacobian w.r.t. q̇ (eq. 5)."""
@@ -287,10 +338,15 @@ class MobileManipulatorModel:
         bias = self._task.CalcBias(d, atan2, sqrt)
         if bias is None:
             bias = self._BiasByAutoDiff(q, qdot, kind)
-        Sd_b = self._base.CalcSdot(q[: self._nb], eta[: self._mb], sin, cos)
-        # J_r Ṡ η: Ṡ is zero outside the base block.
+        Sd_b = self._base.CalcSdot(self._BaseQ(q), eta[: self._mb], sin, cos)
+        # J_r Ṡ η: Ṡ is zero outside the base's rows.
         Sd_eta = [_Dot(row, eta[: self._mb]) for row in Sd_b]
-        Bdot_eta = [bias[i] + _Dot(Jr[i][: self._nb], Sd_eta) for i in range(self._p)]
+        Bdot_eta = []
+        for i in range(self._p):
+            total = bias[i]
+            for value, row in zip(Sd_eta, self._base_rows):
+                total = total + Jr[i][row] * value
+            Bdot_eta.append(total)
         return r, B, Bdot_eta
 
     def _BiasByAutoDiff(self, q, qdot, kind):
@@ -301,7 +357,7 @@ class MobileManipulatorModel:
                 f"AutoDiffXd, so it needs float q and eta; got {kind}"
             )
         q_ad = [AutoDiffXd(float(qi), np.array([float(vi)])) for qi, vi in zip(q, qdot)]
-        d = self._Point(q_ad, None, ScalarKind.AUTODIFF)
+        d = self._Point(q_ad, None, ScalarKind.AUTODIFF)  # chain part only
         Jr = self._JrRows(d, ScalarKind.AUTODIFF)
         out = []
         for row in Jr:
@@ -359,8 +415,8 @@ class MobileManipulatorModel:
             es = [Expression(v) for v in eta]
             sin, cos = SinCosFor(ScalarKind.SYMBOLIC)
             S = self._SRows(qs, ScalarKind.SYMBOLIC)
-            Sd_b = self._base.CalcSdot(qs[: self._nb], es[: self._mb], sin, cos)
-            Sd_eta = [_Dot(row, es[: self._mb]) for row in Sd_b] + [0.0] * (self._n - self._nb)
+            Sd_b = self._base.CalcSdot(self._BaseQ(qs), es[: self._mb], sin, cos)
+            Sd_eta = [_Dot(row, es[: self._mb]) for row in self._ScatterBaseRows(Sd_b, self._mb)]
             self._compiled_config, _ = CompileExpressions(
                 {"q": q, "eta": eta}, [[e for row in S for e in row], Sd_eta],
                 name="configuration_kinematics")
@@ -400,15 +456,6 @@ def _MatMulRows(A, B):
             out_row.append(total)
         out.append(out_row)
     return out
-
-
-def _BlockDiagIdentity(S_b, nb, mb, n, m):
-    rows = [list(r) + [0.0] * (m - mb) for r in S_b]
-    for i in range(n - nb):
-        row = [0.0] * m
-        row[mb + i] = 1.0
-        rows.append(row)
-    return rows
 
 
 def _Det(M):

@@ -74,9 +74,10 @@ class CheckResult:
 
 
 def RandomConfigurations(model, num: int, seed: int = 0) -> np.ndarray:
-    """num random q: revolute joints uniform in [-π, π], prismatic in [-2, 2] m."""
+    """num random q: revolute joints uniform in [-π, π], prismatic in [-2, 2] m (see
+    ``MobileManipulatorModel.position_sampling_ranges``)."""
     rng = np.random.default_rng(seed)
-    high = np.array([np.pi if j.is_revolute else 2.0 for j in model.chain.joints])
+    high = model.position_sampling_ranges()
     return rng.uniform(-high, high, size=(num, len(high)))
 
 
@@ -93,7 +94,7 @@ def AutoDiffJacobian(model, q, frame="E") -> np.ndarray:
     """The geometric Jacobian by differentiating FK with AutoDiffXd: translational rows are
     ∂p/∂q; column i of the rotational rows is vee((∂R/∂q_i) Rᵀ)."""
     q_ad = InitializeAutoDiff(np.asarray(q, dtype=float)).reshape(-1)
-    X = model.chain.CalcFramePose(q_ad, frame)
+    X = model.CalcFramePose(q_ad, frame)
     p = X.translation()
     R = X.rotation().matrix()
     n = len(q)
@@ -107,7 +108,7 @@ def AutoDiffJacobian(model, q, frame="E") -> np.ndarray:
 
 def CheckJacobianAgainstAutoDiff(model, num: int = 200, seed: int = 0) -> CheckResult:
     """J (geometric method) = AutoDiffXd derivative of FK, every frame {1}…{n} and E."""
-    frames = list(range(1, model.num_positions() + 1)) + ["E"]
+    frames = list(range(1, model.chain.num_joints() + 1)) + ["E"]
     err = 0.0
     for q in RandomConfigurations(model, num, seed):
         for frame in frames:
@@ -119,20 +120,20 @@ def CheckJacobianAgainstAutoDiff(model, num: int = 200, seed: int = 0) -> CheckR
 
 def CheckJacobianAgainstFiniteDifferences(model, num: int = 100, seed: int = 2) -> CheckResult:
     """J = central finite differences of FK (translation; rotation via ΔR Rᵀ), all frames."""
-    frames = list(range(1, model.num_positions() + 1)) + ["E"]
+    frames = list(range(1, model.chain.num_joints() + 1)) + ["E"]
     n = model.num_positions()
     h = _FD_STEP
     err = 0.0
     for q in RandomConfigurations(model, num, seed):
         for frame in frames:
             J = model.CalcJacobian(q, frame)
-            X = model.chain.CalcFramePose(q, frame)
+            X = model.CalcFramePose(q, frame)
             R = X.rotation().matrix()
             for i in range(n):
                 dq = np.zeros(n)
                 dq[i] = h
-                Xp = model.chain.CalcFramePose(q + dq, frame)
-                Xm = model.chain.CalcFramePose(q - dq, frame)
+                Xp = model.CalcFramePose(q + dq, frame)
+                Xm = model.CalcFramePose(q - dq, frame)
                 dp = (Xp.translation() - Xm.translation()) / (2 * h)
                 dR = (Xp.rotation().matrix() - Xm.rotation().matrix()) / (2 * h)
                 col = np.concatenate([_Vee(dR @ R.T), dp])

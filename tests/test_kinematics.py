@@ -13,7 +13,7 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.symbolic import Variable
 
 from mm_drake import verification as V
-from mm_drake.bases import DifferentialDriveBase, OmnidirectionalBase
+from mm_drake.bases import CarLikeBase, DifferentialDriveBase, OmnidirectionalBase
 from mm_drake.chain import DHJoint, SerialChain
 from mm_drake.model import MobileManipulatorModel
 from mm_drake.robots import PaperTable1ReadAsModified, PioneerCyton5Dof
@@ -56,6 +56,7 @@ MODELS = {
     "offaxis_pose": lambda: _OffAxisRobot("planar_pose"),
     "offaxis_position": lambda: _OffAxisRobot("position"),
     "omni_pose6": lambda: _OffAxisRobot("pose", base=OmnidirectionalBase()),
+    "car_pose": lambda: _OffAxisRobot("planar_pose", base=CarLikeBase(wheelbase=0.5)),
 }
 
 
@@ -67,7 +68,7 @@ def any_model(request):
 # ---- checks shared with `mm-drake verify`, asserted here ---------------------------------
 def test_jacobian_equals_autodiff_of_fk_every_frame(any_model):
     r = V.CheckJacobianAgainstAutoDiff(any_model, num=200)
-    assert r.samples == 200 * (any_model.num_positions() + 1)
+    assert r.samples == 200 * (any_model.chain.num_joints() + 1)
     assert r.max_error < TOL, r
 
 
@@ -348,10 +349,11 @@ def test_joint_offsets_and_tool_transform():
 
 def test_other_bases_satisfy_their_constraints():
     for base in [DifferentialDriveBase(0.0), DifferentialDriveBase(0.12),
-                 DifferentialDriveBase(-0.3), OmnidirectionalBase()]:
+                 DifferentialDriveBase(-0.3), OmnidirectionalBase(), CarLikeBase(0.4)]:
         model = _OffAxisRobot("planar_pose", base=base)
+        n = model.num_positions()
         assert model.num_constraints() == base.num_constraints()
-        assert model.CalcA(np.zeros(6)).shape == (6, base.num_constraints())
+        assert model.CalcA(np.zeros(n)).shape == (n, base.num_constraints())
         err, rank = V.CheckConstraintAnnihilation(model, num=50)
         assert err.max_error < TOL and rank.passed
         # The chain's reference point moves as the base model says: for the differential
@@ -367,6 +369,29 @@ def test_other_bases_satisfy_their_constraints():
                 lateral = -axle_vel[0] * math.sin(phi) + axle_vel[1] * math.cos(phi)
                 assert abs(lateral) < TOL
                 assert abs(axle_vel @ [math.cos(phi), math.sin(phi)] - eta[0]) < TOL
+
+
+def test_car_like_base_steering_is_a_coordinate_outside_the_chain():
+    """q = (x, y, φ, j1, j2, j3, δ): δ moves no frame, so its Jacobian columns are zero; the
+    bicycle's front wheel does not slip; φ̇ = v tan δ / L."""
+    base = CarLikeBase(wheelbase=0.5)
+    model = _OffAxisRobot("planar_pose", base=base)
+    assert model.num_positions() == 7 and model.num_actuators() == 5
+    assert model.position_names()[-1] == "delta"
+    assert model.actuator_velocity_names() == ("v", "deltadot", "j1dot", "j2dot", "j3dot")
+    for q, eta in zip(V.RandomConfigurations(model, 20, seed=21),
+                      V.RandomActuatorVelocities(model, 20, seed=22)):
+        q[-1] = 0.4 * math.tanh(q[-1])
+        np.testing.assert_array_equal(model.CalcJacobian(q)[:, -1], np.zeros(6))
+        qd = model.CalcQdot(q, eta)
+        phi, delta = q[2], q[-1]
+        assert abs(qd[2] - eta[0] * math.tan(delta) / 0.5) < TOL
+        assert abs(qd[-1] - eta[1]) < TOL
+        front = qd[:2] + 0.5 * qd[2] * np.array([-math.sin(phi), math.cos(phi)])
+        assert abs(-front[0] * math.sin(phi + delta) + front[1] * math.cos(phi + delta)) < TOL
+        np.testing.assert_allclose(qd[3:6], eta[2:], atol=TOL)
+    with pytest.raises(ValueError, match="wheelbase must be a positive finite number"):
+        CarLikeBase(0.0)
 
 
 # ---- bad input -----------------------------------------------------------------------------
