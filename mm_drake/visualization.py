@@ -1,0 +1,774 @@
+"""Pictures of the mobile manipulator: a kinematic sketch (the paper's Figure 1), a 3-D Meshcat
+animation saved as one self-contained HTML file, and diagrams drawn with Graphviz.
+
+- :func:`DrawKinematicSketch` / :func:`SaveKinematicSketch`: matplotlib, from the model itself
+  (``MobileManipulatorModel.CalcFramePoses(q)`` and the chain's joints) for any q: frames
+  {0} … {n} and E as triads (x red, y green, z blue), the joint axes, the links between the
+  frame origins, and the base's footprint and wheels.
+- :func:`RecordMeshcatAnimation` / :func:`SaveAnimationHtml`: the URDF's visual geometry driven
+  by sampled q(t), recorded in Meshcat, with the desired and actual end-effector paths as lines;
+  ``Meshcat.StaticHtml()`` gives one file that plays the animation without a server.
+- :func:`DiagramToGraphviz`: a Drake ``Diagram`` as a ``.dot`` file and, when Graphviz's
+  ``dot`` is installed, an ``.svg``.
+
+Frames (monogram notation, as in ``chain.py``): W the world (the floor, z up), 0 … n the DH
+frames, E the end effector; ``X_WF`` the pose of frame F in W. Units are SI (m, rad, s).
+"""
+
+from __future__ import annotations
+
+import math
+import shutil
+import subprocess
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+from pydrake.geometry import (
+    Meshcat,
+    MeshcatParams,
+    MeshcatVisualizer,
+    MeshcatVisualizerParams,
+    Rgba,
+    SceneGraph,
+)
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import BodyIndex
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import TrajectorySource
+from pydrake.systems.rendering import MultibodyPositionToGeometryPose
+from pydrake.trajectories import PiecewisePolynomial
+
+from mm_drake.chain import PRISMATIC, STANDARD
+from mm_drake.model import MobileManipulatorModel
+from mm_drake.multibody import END_EFFECTOR_FRAME_NAME, PioneerCyton5DofUrdfPath
+
+__all__ = [
+    "BaseFootprint",
+    "DiagramToGraphviz",
+    "DrawKinematicSketch",
+    "GraphvizFiles",
+    "RecordMeshcatAnimation",
+    "SaveAnimationHtml",
+    "SaveKinematicSketch",
+]
+
+# Colours of the triads' axes x, y, z (red, green, blue), as in Drake and Meshcat.
+_AXIS_COLORS = ("tab:red", "tab:green", "tab:blue")
+_AXIS_NAMES = ("x", "y", "z")
+
+
+# --------------------------------------------------------------------------------------------
+# The kinematic sketch
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class BaseFootprint:
+    """The sizes of the wheeled base drawn in the kinematic sketch (m), in the base's own frame:
+    x forward along the heading, y to the left, origin on the floor below the midpoint of the
+    drive wheels' axle.
+
+    Defaults are those of the Pioneer 3-DX as in ``urdf/pioneer_cyton_5dof.urdf``: the published
+    body envelope 455 × 381 × 237 mm and 195 mm drive wheels; the body's 45 mm offset behind the
+    axle, the 48 mm wheel width (outer faces flush with the envelope) and the rear caster are
+    the URDF's estimates. Set ``wheel_radius`` or ``caster_radius`` to 0 to leave them out.
+    """
+
+    length: float = 0.455
+    width: float = 0.381
+    height: float = 0.237
+    body_center_x: float = -0.045
+    wheel_radius: float = 0.0975
+    wheel_width: float = 0.048
+    wheel_track: float = 0.333  # distance between the drive wheels' centres (2 × 0.1665)
+    caster_x: float = -0.2
+    caster_radius: float = 0.0375
+
+    def __post_init__(self):
+        for name in ("length", "width", "height"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ValueError(f"BaseFootprint.{name} must be a finite length > 0 m; "
+                                 f"got {value!r}")
+        for name in ("body_center_x", "wheel_radius", "wheel_width", "wheel_track", "caster_x",
+                     "caster_radius"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value)):
+                raise ValueError(f"BaseFootprint.{name} must be a finite number (m); "
+                                 f"got {value!r}")
+        for name in ("wheel_radius", "wheel_width", "wheel_track", "caster_radius"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"BaseFootprint.{name} must be >= 0 m; "
+                                 f"got {getattr(self, name)!r}")
+
+
+def _CheckModelAndQ(model, q):
+    if not isinstance(model, MobileManipulatorModel):
+        raise ValueError(
+            f"model must be a MobileManipulatorModel (e.g. PioneerCyton5Dof()); "
+            f"got {type(model).__name__}"
+        )
+    n = model.num_positions()
+    try:
+        q = np.asarray(q, dtype=np.float64)
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"q must be {n} real numbers {model.position_names()}: {err}") from err
+    if q.shape != (n,):
+        raise ValueError(
+            f"q must have shape ({n},), the coordinates {model.position_names()}; "
+            f"got shape {q.shape}"
+        )
+    if not np.all(np.isfinite(q)):
+        raise ValueError(f"q must be finite; got {q}")
+    return q
+
+
+def _JointAxes(model, poses):
+    """For joints 1 … n: (u_i, c_i) the joint's axis and a point on it, both in W.
+
+    Standard DH: joint i moves about/along z_{i-1} through o_{i-1}; modified: z_i through o_i.
+    """
+    standard = model.chain.convention == STANDARD
+    axes = []
+    for i in range(1, model.num_positions() + 1):
+        X = poses[i - 1] if standard else poses[i]
+        axes.append((X.rotation().matrix()[:, 2].copy(), X.translation().copy()))
+    return axes
+
+
+def _BasePlanarPose(model, q, axes):
+    """(p_WA, heading): the point on the floor below the drive axle's midpoint, and φ.
+
+    Changing φ alone keeps the base's reference point (x, y) in place, so the heading joint's
+    (vertical) axis passes through it; the reference point is ``reference_offset`` ahead of the
+    axle's midpoint for a differential drive (0 for the paper's robot). φ is the heading by the
+    base's kinematic model (ẋ = v cos φ, ẏ = v sin φ).
+    """
+    _, _, iphi = model.base.pose_indices()
+    heading = float(q[iphi])
+    _, c = axes[iphi]
+    offset = float(getattr(model.base, "reference_offset", 0.0))
+    p = np.array([c[0] - offset * math.cos(heading), c[1] - offset * math.sin(heading), 0.0])
+    return p, heading
+
+
+def _PerpendicularBasis(u):
+    u = u / np.linalg.norm(u)
+    helper = np.array([1.0, 0.0, 0.0]) if abs(u[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    e1 = np.cross(u, helper)
+    e1 /= np.linalg.norm(e1)
+    return e1, np.cross(u, e1)
+
+
+def _GroupCoincident(points, names, tol=1e-9):
+    groups = []
+    for p, name in zip(points, names):
+        for g in groups:
+            if np.linalg.norm(g[0] - p) <= tol:
+                g[1].append(name)
+                break
+        else:
+            groups.append((p, [name]))
+    return groups
+
+
+def _DrawBase(ax, p_WA, heading, fp: BaseFootprint, bounds):
+    c, s = math.cos(heading), math.sin(heading)
+    R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+    def ToWorld(points_A):
+        return p_WA + np.asarray(points_A) @ R.T
+
+    # Body: a box from the floor to the deck.
+    x0 = fp.body_center_x - fp.length / 2
+    x1 = fp.body_center_x + fp.length / 2
+    y0, y1 = -fp.width / 2, fp.width / 2
+    corners = np.array([[x, y, z] for z in (0.0, fp.height) for y in (y0, y1) for x in (x0, x1)])
+    V = ToWorld(corners)
+    faces = [[0, 1, 3, 2], [4, 5, 7, 6], [0, 1, 5, 4], [2, 3, 7, 6], [0, 2, 6, 4], [1, 3, 7, 5]]
+    body = Poly3DCollection([V[f] for f in faces], facecolor=(0.75, 0.1, 0.1, 0.12),
+                            edgecolor=(0.55, 0.1, 0.1, 0.8), linewidth=0.8)
+    body.set_gid("base:body")
+    ax.add_collection3d(body)
+    bounds.append(V)
+    # Footprint on the floor, drawn stronger (the paper's sketch shows the base from above).
+    foot = V[[0, 1, 3, 2, 0]]
+    (line,) = ax.plot(foot[:, 0], foot[:, 1], foot[:, 2], color=(0.55, 0.1, 0.1), lw=1.2)
+    line.set_gid("base:footprint")
+    # Heading arrow on the deck.
+    tip = ToWorld([[fp.body_center_x + fp.length / 2, 0.0, fp.height]])[0]
+    mid = ToWorld([[0.0, 0.0, fp.height]])[0]
+    arrow = ax.quiver(*mid, *(tip - mid), color=(0.55, 0.1, 0.1), arrow_length_ratio=0.2,
+                      linewidth=1.0)
+    arrow.set_gid("base:heading")
+    # Wheels: vertical discs on the axle (drive wheels) and behind (caster).
+    t = np.linspace(0.0, 2 * math.pi, 25)
+    discs = []
+    if fp.wheel_radius > 0:
+        for side, y in (("left", fp.wheel_track / 2), ("right", -fp.wheel_track / 2)):
+            for dy in ((-fp.wheel_width / 2, fp.wheel_width / 2) if fp.wheel_width > 0 else (0,)):
+                ring = np.column_stack([fp.wheel_radius * np.cos(t),
+                                        np.full_like(t, y + dy),
+                                        fp.wheel_radius * (1 + np.sin(t))])
+                discs.append((f"base:wheel:{side}", ToWorld(ring)))
+    if fp.caster_radius > 0:
+        ring = np.column_stack([fp.caster_x + fp.caster_radius * np.cos(t), np.zeros_like(t),
+                                fp.caster_radius * (1 + np.sin(t))])
+        discs.append(("base:wheel:caster", ToWorld(ring)))
+    for gid, ring in discs:
+        wheel = Poly3DCollection([ring], facecolor=(0.1, 0.1, 0.1, 0.25),
+                                 edgecolor=(0.1, 0.1, 0.1, 0.9), linewidth=0.6)
+        wheel.set_gid(gid)
+        ax.add_collection3d(wheel)
+        bounds.append(ring)
+
+
+def DrawKinematicSketch(
+    model,
+    q,
+    ax=None,
+    *,
+    show_frames: bool = True,
+    show_joint_axes: bool = True,
+    show_links: bool = True,
+    show_labels: bool = True,
+    base_footprint: BaseFootprint | None = BaseFootprint(),  # noqa: B008 (frozen, immutable)
+    view: str = "3d",
+    triad_length: float | None = None,
+    axis_length: float | None = None,
+    elev: float = 22.0,
+    azim: float = -58.0,
+    title: str | None = None,
+):
+    """Draws the robot's kinematic sketch at configuration q, like the paper's Figure 1.
+
+    Everything is derived from ``model.CalcFramePoses(q)`` (X_W0 … X_Wn, X_WE) and the chain's
+    joints, so the sketch is right for any q and any chain; only the base's outline comes from
+    ``base_footprint`` (default: the Pioneer 3-DX's sizes, placed at the base's pose).
+
+    Drawn (each artist carries a ``gid`` so that tests and callers can find it):
+
+    - frames {0} … {n} and E as triads from their origins along their x (red), y (green) and
+      z (blue) axes, ``triad_length`` long: Line3D with gid ``"frame:<name>:<x|y|z>"`` (name
+      ``"0"`` … ``"n"``, ``"E"``); labels ``{i}`` at the origins (coincident frames share one);
+    - joint axes: a prismatic joint i as an arrow along its axis for its current displacement
+      d_i (``"joint:<i>:prismatic"``), a revolute joint as a dash-dotted axis line and a circle
+      around it (``"joint:<i>:axis"``, ``"joint:<i>:circle"``);
+    - links between consecutive frame origins (``"link:<i>"``), dashed for the base's virtual
+      links (the prismatic joints along the floor), solid for the rest;
+    - the base's body, footprint and wheels (``"base:…"``), on the floor from z = 0 to its height.
+
+    Args:
+        model: a ``MobileManipulatorModel`` (e.g. ``PioneerCyton5Dof()``).
+        q: the configuration, n finite floats.
+        ax: a 3-D matplotlib Axes (``projection="3d"``) to draw into; None makes a new Figure
+            (without pyplot, so no GUI backend is needed).
+        show_frames, show_joint_axes, show_links, show_labels: what to draw.
+        base_footprint: the base's sizes; None leaves the base out.
+        view: ``"3d"`` (a perspective from ``elev``, ``azim`` in degrees) or ``"top"`` (an
+            orthographic view from above, x to the right and y up).
+        triad_length, axis_length: lengths (m) of the triads' axes and of the joint axes; None
+            scales them to the robot (a fifth and a third of its largest link or base length).
+        title: the Axes' title; None writes the model's name and q.
+
+    Returns:
+        The Axes drawn into (its Figure is ``ax.figure``).
+
+    Raises:
+        ValueError: model is not a MobileManipulatorModel, q is not n finite numbers, ax is not
+            a 3-D Axes, view is unknown, or a length is not > 0.
+    """
+    q = _CheckModelAndQ(model, q)
+    if view not in ("3d", "top"):
+        raise ValueError(f"view must be '3d' or 'top'; got {view!r}")
+    for name, value in (("triad_length", triad_length), ("axis_length", axis_length)):
+        if value is not None and not (isinstance(value, (int, float)) and math.isfinite(value)
+                                      and value > 0):
+            raise ValueError(f"{name} must be None or a finite length > 0 m; got {value!r}")
+    if base_footprint is not None and not isinstance(base_footprint, BaseFootprint):
+        raise ValueError(
+            f"base_footprint must be a BaseFootprint or None; got {type(base_footprint).__name__}"
+        )
+    if ax is None:
+        fig = Figure(figsize=(7.0, 6.0), layout="constrained")
+        ax = fig.add_subplot(projection="3d")
+    elif getattr(ax, "name", None) != "3d":
+        raise ValueError(
+            "ax must be a 3-D Axes (fig.add_subplot(projection='3d')); "
+            f"got {type(ax).__name__} with projection {getattr(ax, 'name', None)!r}"
+        )
+
+
+    chain = model.chain
+    n = model.num_positions()
+    nb = model.base.num_positions()
+    poses = model.CalcFramePoses(q)
+    names = list(chain.frame_names())  # "0" … "n", "E"
+    origins = [X.translation().copy() for X in poses]
+    rotations = [X.rotation().matrix() for X in poses]
+    axes = _JointAxes(model, poses)
+
+    # Scale: the largest arm link, or the base's length.
+    lengths = [np.linalg.norm(origins[i] - origins[i - 1]) for i in range(nb + 1, n + 2)]
+    if base_footprint is not None:
+        lengths.append(base_footprint.length)
+    scale = max([v for v in lengths if v > 1e-9], default=0.3)
+    L_triad = triad_length if triad_length is not None else 0.2 * scale
+    L_axis = axis_length if axis_length is not None else 0.33 * scale
+
+    bounds = [np.array(origins)]
+
+    if show_links:
+        for i in range(1, n + 2):
+            a, b = origins[i - 1], origins[i]
+            if np.linalg.norm(b - a) < 1e-9:
+                continue
+            virtual = i <= nb and chain.joints[i - 1].kind == PRISMATIC
+            (line,) = ax.plot(*np.column_stack([a, b]),
+                              color="0.55" if virtual else "0.15",
+                              lw=1.0 if virtual else 3.0,
+                              ls="--" if virtual else "-", solid_capstyle="round")
+            line.set_gid(f"link:{names[i]}")
+
+    if show_joint_axes:
+        for i, (joint, (u, c)) in enumerate(zip(chain.joints, axes), start=1):
+            symbol = "d" if joint.kind == PRISMATIC else "θ"
+            if joint.kind == PRISMATIC:
+                d = float(q[i - 1] + joint.d)
+                length = d if abs(d) > 1e-6 else L_axis
+                # Standard DH: the displacement runs from o_{i-1} along z_{i-1}; modified: it
+                # ends at o_i along z_i.
+                start = c if chain.convention == STANDARD else c - d * u
+                vec = length * u
+                arrow = ax.quiver(*start, *vec, color="tab:purple", linewidth=1.5,
+                                  arrow_length_ratio=min(0.3, 0.05 / max(abs(length), 1e-9)))
+                arrow.set_gid(f"joint:{i}:prismatic")
+                bounds.append(np.array([start, start + vec]))
+                label_at = start + 0.5 * vec
+            else:
+                ends = np.array([c - 0.5 * L_axis * u, c + 0.5 * L_axis * u])
+                (line,) = ax.plot(*ends.T, color="tab:purple", lw=1.2, ls="-.")
+                line.set_gid(f"joint:{i}:axis")
+                e1, e2 = _PerpendicularBasis(u)
+                t = np.linspace(0.0, 1.8 * math.pi, 40)
+                r = 0.3 * L_axis
+                ring = c + r * (np.outer(np.cos(t), e1) + np.outer(np.sin(t), e2))
+                (circle,) = ax.plot(*ring.T, color="tab:purple", lw=1.0)
+                circle.set_gid(f"joint:{i}:circle")
+                # An arrowhead at the arc's end: the positive sense of rotation about u.
+                tangent = -np.sin(t[-1]) * e1 + np.cos(t[-1]) * e2
+                head = ax.quiver(*ring[-1], *(0.25 * r * tangent), color="tab:purple",
+                                 arrow_length_ratio=1.0, linewidth=1.0)
+                head.set_gid(f"joint:{i}:sense")
+                bounds.append(ends)
+                label_at = ends[1]
+            if show_labels:
+                text = ax.text(*label_at, f" {symbol}{i}", color="tab:purple", fontsize=8)
+                text.set_gid(f"label:joint:{i}")
+
+    if show_frames:
+        for name, o, R in zip(names, origins, rotations):
+            for k in range(3):
+                tip = o + L_triad * R[:, k]
+                (line,) = ax.plot(*np.column_stack([o, tip]), color=_AXIS_COLORS[k], lw=1.6)
+                line.set_gid(f"frame:{name}:{_AXIS_NAMES[k]}")
+                bounds.append(tip[None, :])
+        if show_labels:
+            # Frames that coincide (in the top view: that are above one another) share a label.
+            keep = slice(0, 2) if view == "top" else slice(0, 3)
+            for o, group in _GroupCoincident([p[keep] for p in origins], names):
+                o = origins[names.index(group[-1])]
+                label = ",".join("E" if s == "E" else f"{{{s}}}" for s in group)
+                text = ax.text(*(o + 0.15 * L_triad * np.array([-1.0, -1.0, 1.0])), label,
+                               fontsize=9, ha="right", va="bottom")
+                text.set_gid(f"label:frame:{group[0]}")
+
+    if base_footprint is not None:
+        p_WA, heading = _BasePlanarPose(model, q, axes)
+        _DrawBase(ax, p_WA, heading, base_footprint, bounds)
+
+    # Equal scale on all three axes: a square in x, y around everything drawn, and z from the
+    # floor (or lower) to the top.
+    pts = np.vstack(bounds)
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    center = 0.5 * (lo + hi)
+    half = 0.5 * max(float(np.max(hi[:2] - lo[:2])), float(hi[2] - lo[2]), 1e-3) * 1.08
+    pad = 0.04 * half
+    ax.set_xlim(center[0] - half, center[0] + half)
+    ax.set_ylim(center[1] - half, center[1] + half)
+    zlo, zhi = min(float(lo[2]), 0.0) - pad, float(hi[2]) + pad
+    ax.set_zlim(zlo, zhi)
+    ax.set_box_aspect((1.0, 1.0, (zhi - zlo) / (2 * half)))
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_zlabel("z [m]")
+    if view == "top":
+        ax.set_proj_type("ortho")
+        ax.view_init(elev=90.0, azim=-90.0)
+        ax.set_zticks([])
+        ax.set_zlabel("")
+    else:
+        ax.view_init(elev=elev, azim=azim)
+    if title is None:
+        qs = ", ".join(f"{v:.3g}" for v in q)
+        title = f"{model.name}: q = [{qs}]"
+    ax.set_title(title, fontsize=10)
+    return ax
+
+
+def SaveKinematicSketch(model, q, path, *, dpi: int = 150, **sketch_options) -> Path:
+    """Draws :func:`DrawKinematicSketch` (``sketch_options`` are its keywords) into a new Figure
+    and writes it to ``path``: PNG for ``.png``, SVG for ``.svg``. Returns the path.
+
+    Raises:
+        ValueError: the suffix is neither .png nor .svg (or as DrawKinematicSketch).
+    """
+    path = Path(path)
+    fmt = path.suffix.lower().lstrip(".")
+    if fmt not in ("png", "svg"):
+        raise ValueError(f"path must end in .png or .svg; got {str(path)!r}")
+    ax = DrawKinematicSketch(model, q, None, **sketch_options)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    ax.figure.savefig(path, format=fmt, dpi=dpi)
+    return path
+
+
+# --------------------------------------------------------------------------------------------
+# The Meshcat animation
+# --------------------------------------------------------------------------------------------
+
+#: Meshcat path (under Drake's "/drake" root) of the end-effector path lines.
+MESHCAT_PATHS_PREFIX = "/drake/end_effector_paths"
+_DESIRED_RGBA = (0.10, 0.35, 0.95, 1.0)  # blue
+_ACTUAL_RGBA = (0.95, 0.45, 0.05, 1.0)  # orange
+
+
+def _CheckTimes(times) -> np.ndarray:
+    try:
+        t = np.asarray(times, dtype=np.float64)
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"times must be a 1-D array of real numbers: {err}") from err
+    if t.ndim != 1 or t.size < 2:
+        raise ValueError(f"times must be a 1-D array of at least 2 sample times; "
+                         f"got shape {t.shape}")
+    if not np.all(np.isfinite(t)):
+        bad = np.flatnonzero(~np.isfinite(t))
+        raise ValueError(f"times must be finite; entries {bad.tolist()} are {t[bad].tolist()}")
+    steps = np.diff(t)
+    if np.any(steps <= 0):
+        k = int(np.flatnonzero(steps <= 0)[0])
+        raise ValueError(
+            f"times must be strictly increasing; times[{k}] = {t[k]!r} >= times[{k + 1}] = "
+            f"{t[k + 1]!r}"
+        )
+    return t
+
+
+def _CheckSamples(q_samples, num_times: int, nq: int) -> np.ndarray:
+    try:
+        Q = np.asarray(q_samples, dtype=np.float64)
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"q_samples must be an array of real numbers: {err}") from err
+    if Q.shape != (num_times, nq):
+        hint = " (it looks transposed: pass q_samples.T)" if Q.shape == (nq, num_times) else ""
+        raise ValueError(
+            f"q_samples must have shape (N, nq) = ({num_times}, {nq}): one row of the plant's "
+            f"{nq} positions per sample time; got shape {Q.shape}{hint}"
+        )
+    if not np.all(np.isfinite(Q)):
+        rows = sorted(set(np.argwhere(~np.isfinite(Q))[:, 0].tolist()))
+        raise ValueError(f"q_samples must be finite; rows {rows[:10]} hold NaN or inf")
+    return Q
+
+
+def _CheckPath(path, name: str, z: float | None) -> np.ndarray | None:
+    if path is None:
+        return None
+    try:
+        P = np.asarray(path, dtype=np.float64)
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"{name} must be an N x 2 or N x 3 array of positions: {err}") from err
+    if P.ndim != 2 or P.shape[1] not in (2, 3) or P.shape[0] < 2:
+        raise ValueError(
+            f"{name} must be an N x 2 (x, y) or N x 3 (x, y, z) array of end-effector positions "
+            f"in W with N >= 2; got shape {P.shape}"
+        )
+    if not np.all(np.isfinite(P)):
+        raise ValueError(f"{name} must be finite; it holds NaN or inf")
+    if P.shape[1] == 2:
+        if z is None:
+            raise ValueError(
+                f"{name} has 2 columns (x, y) but the plant has no end-effector frame to take "
+                "the height from; pass N x 3 positions or name the frame (end_effector_frame)"
+            )
+        P = np.column_stack([P, np.full(P.shape[0], z)])
+    return P
+
+
+def _MakeMeshcat():
+    # Listen on the loopback interface only (Drake's default host "*" is every interface).
+    return Meshcat(MeshcatParams(host="localhost"))
+
+
+def _LoadVisualPlant(urdf_path, scene_graph):
+
+
+    if urdf_path is None:
+        urdf_path = PioneerCyton5DofUrdfPath()
+    path = Path(urdf_path).expanduser().resolve()
+    if not path.is_file():
+        raise FileNotFoundError(f"URDF file not found: {path}")
+    plant = MultibodyPlant(time_step=0.0)
+    plant.RegisterAsSourceForSceneGraph(scene_graph)
+    try:
+        Parser(plant).AddModels(str(path))
+    except (RuntimeError, ValueError) as err:
+        raise ValueError(f"Could not parse the URDF {path}: {err}") from err
+    plant.Finalize()
+    return plant
+
+
+def _EndEffectorHeight(plant, frame_name, q0):
+    if frame_name is None or not plant.HasFrameNamed(frame_name):
+        return None
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, q0)
+    return float(plant.GetFrameByName(frame_name).CalcPoseInWorld(context).translation()[2])
+
+
+def _AutoCamera(points):
+    """A camera above and behind-right of everything to show, looking at its middle."""
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    target = 0.5 * (lo + hi)
+    target[2] = 0.15
+    size = max(float(np.max(hi[:2] - lo[:2])), 0.8)
+    camera = target + size * np.array([0.75, -1.45, 0.95])
+    return camera, target
+
+
+def RecordMeshcatAnimation(
+    times,
+    q_samples,
+    *,
+    r_desired_path=None,
+    r_actual_path=None,
+    meshcat=None,
+    urdf_path=None,
+    end_effector_frame: str | None = END_EFFECTOR_FRAME_NAME,
+    frames_per_second: float = 64.0,
+    camera_pose=None,
+):
+    """Records a 3-D animation of the robot following q(t) in Meshcat.
+
+    The diagram: ``TrajectorySource`` (``PiecewisePolynomial.FirstOrderHold(times, q_samples.T)``,
+    time shifted to start at 0) → ``MultibodyPositionToGeometryPose`` → ``SceneGraph`` →
+    ``MeshcatVisualizer``. The plant (parsed from the URDF, visual geometry only) is not in the
+    diagram: only its kinematics are used, so nothing is simulated but the clock. A
+    ``Simulator`` advances through the times while Meshcat records every publish
+    (``frames_per_second``), and the recording is published as Meshcat's animation. The desired
+    and actual end-effector paths are drawn as static lines (desired blue, actual orange).
+
+    Args:
+        times: N >= 2 strictly increasing, finite sample times (s). The animation's time is
+            ``times - times[0]``.
+        q_samples: N x nq positions of the URDF's plant (for the paper's robot Drake's q is the
+            model's q = (x, y, φ, θ4, θ5)), one row per time; linearly interpolated between.
+        r_desired_path, r_actual_path: None or M x 2 (x, y) / M x 3 (x, y, z) end-effector
+            positions in W. Two columns are drawn at the end-effector height, the height of
+            ``end_effector_frame`` at ``q_samples[0]`` (0.237 m for the paper's robot).
+        meshcat: an existing ``pydrake.geometry.Meshcat`` to draw into (its recording is
+            replaced, its other content kept); None starts a new one listening on localhost
+            only, on a free port.
+        urdf_path: the robot; default ``urdf/pioneer_cyton_5dof.urdf``.
+        end_effector_frame: the plant frame whose height 2-column paths are drawn at.
+        frames_per_second: the recording's rate (also the visualizer's publish rate).
+        camera_pose: None to look at the whole motion from above and behind, or a pair
+            (p_WC camera position, p_WT target) in W.
+
+    Returns:
+        (meshcat, html): the Meshcat instance, holding the animation (the caller owns it: drop
+        every reference, ``del meshcat``, to stop its server), and ``meshcat.StaticHtml()``, one
+        self-contained HTML page that plays the animation without a server.
+
+    Raises:
+        ValueError: wrong shapes, times not strictly increasing, NaN/inf values, a bad meshcat,
+            frames_per_second or camera_pose, or a URDF that Drake cannot parse.
+        FileNotFoundError: ``urdf_path`` does not exist.
+    """
+    t = _CheckTimes(times)
+    if meshcat is not None and not isinstance(meshcat, Meshcat):
+        raise ValueError(
+            f"meshcat must be None or a pydrake.geometry.Meshcat; got {type(meshcat).__name__}"
+        )
+    if not (isinstance(frames_per_second, (int, float)) and math.isfinite(frames_per_second)
+            and frames_per_second > 0):
+        raise ValueError(f"frames_per_second must be a finite number > 0; "
+                         f"got {frames_per_second!r}")
+    if camera_pose is not None:
+        try:
+            cam = np.asarray(camera_pose, dtype=np.float64)
+        except (TypeError, ValueError) as err:
+            raise ValueError(f"camera_pose must be (p_WC, p_WT), two 3-vectors: {err}") from err
+        if cam.shape != (2, 3) or not np.all(np.isfinite(cam)) or np.allclose(cam[0], cam[1]):
+            raise ValueError(
+                "camera_pose must be (p_WC, p_WT): two different finite 3-vectors (the camera's "
+                f"position and its target in W); got {camera_pose!r}"
+            )
+
+    builder = DiagramBuilder()
+    scene_graph = builder.AddSystem(SceneGraph())
+    plant = _LoadVisualPlant(urdf_path, scene_graph)
+    Q = _CheckSamples(q_samples, t.size, plant.num_positions())
+    z_E = _EndEffectorHeight(plant, end_effector_frame, Q[0])
+    desired = _CheckPath(r_desired_path, "r_desired_path", z_E)
+    actual = _CheckPath(r_actual_path, "r_actual_path", z_E)
+
+    owned = meshcat is None
+    if owned:
+        meshcat = _MakeMeshcat()
+    simulator = diagram = visualizer = None
+    try:
+        source = builder.AddSystem(
+            TrajectorySource(PiecewisePolynomial.FirstOrderHold(t - t[0], Q.T)))
+        source.set_name("q_trajectory")
+        to_pose = builder.AddSystem(MultibodyPositionToGeometryPose(plant))
+        to_pose.set_name("q_to_geometry_pose")
+        builder.Connect(source.get_output_port(), to_pose.get_input_port())
+        builder.Connect(to_pose.get_output_port(),
+                        scene_graph.get_source_pose_port(plant.get_source_id()))
+        params = MeshcatVisualizerParams()
+        params.publish_period = 1.0 / frames_per_second
+        visualizer = MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, params)
+        diagram = builder.Build()
+
+        meshcat.Delete(MESHCAT_PATHS_PREFIX)
+        meshcat.DeleteRecording()
+        for name, P, rgba in (("desired", desired, _DESIRED_RGBA),
+                              ("actual", actual, _ACTUAL_RGBA)):
+            if P is not None:
+                meshcat.SetLine(f"{MESHCAT_PATHS_PREFIX}/{name}", P.T.copy(), 3.0, Rgba(*rgba))
+
+        simulator = Simulator(diagram)
+        meshcat.StartRecording(frames_per_second=frames_per_second,
+                               set_visualizations_while_recording=False)
+        simulator.Initialize()
+        simulator.AdvanceTo(t[-1] - t[0])
+        # The last sample, in case the duration is not a whole number of frames.
+        visualizer.ForcedPublish(visualizer.GetMyContextFromRoot(simulator.get_context()))
+        meshcat.StopRecording()
+        meshcat.PublishRecording()
+
+        if camera_pose is None:
+            context = plant.CreateDefaultContext()
+            points = []
+            for q in Q[:: max(1, Q.shape[0] // 50)]:
+                plant.SetPositions(context, q)
+                points += [X.translation() for X in _AllBodyPoses(plant, context)]
+            for P in (desired, actual):
+                if P is not None:
+                    points += list(P)
+            camera, target = _AutoCamera(np.array(points))
+        else:
+            camera, target = cam
+        meshcat.SetCameraPose(camera, target)
+        html = meshcat.StaticHtml()
+    except BaseException:
+        del simulator, diagram, visualizer
+        if owned:
+            del meshcat
+        raise
+    # The visualizer holds a reference to meshcat: drop the diagram so that the caller's
+    # reference is the last one and `del meshcat` stops the server.
+    del simulator, diagram, visualizer
+    return meshcat, html
+
+
+def _AllBodyPoses(plant, context):
+    return [plant.EvalBodyPoseInWorld(context, plant.get_body(BodyIndex(i)))
+            for i in range(plant.num_bodies())]
+
+
+def SaveAnimationHtml(path, times, q_samples, **options) -> Path:
+    """Records :func:`RecordMeshcatAnimation` (``options`` are its keywords) and writes the
+    self-contained HTML page to ``path`` (UTF-8). Returns the path.
+
+    A Meshcat started here (``meshcat=None``) is deleted before returning, so no server is left
+    running; a Meshcat passed in is left to its owner.
+    """
+    path = Path(path)
+    if path.suffix.lower() not in (".html", ".htm"):
+        raise ValueError(f"path must end in .html; got {str(path)!r}")
+    meshcat, html = RecordMeshcatAnimation(times, q_samples, **options)
+    del meshcat
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(html, encoding="utf-8")
+    return path
+
+
+# --------------------------------------------------------------------------------------------
+# Graphviz
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class GraphvizFiles:
+    """What :func:`DiagramToGraphviz` wrote: the .dot file, the .svg file or None, and, when no
+    svg was written, why (``svg_skipped_reason``)."""
+
+    dot_path: Path
+    svg_path: Path | None
+    svg_skipped_reason: str | None = None
+
+
+def DiagramToGraphviz(diagram, dot_path, svg_path=None, *, max_depth: int | None = None,
+                      timeout: float = 120.0) -> GraphvizFiles:
+    """Writes ``diagram.GetGraphvizString(max_depth=max_depth)`` to ``dot_path`` and, if
+    Graphviz's ``dot`` is on PATH, renders it to ``svg_path`` (default: ``dot_path`` with the
+    suffix .svg).
+
+    Args:
+        diagram: a Drake System (usually a Diagram).
+        max_depth: how many levels of nested diagrams to draw (None: all; 0: one block).
+        timeout: seconds ``dot`` may take.
+
+    Returns:
+        A :class:`GraphvizFiles`. When ``dot`` is missing, its ``svg_path`` is None, its
+        ``svg_skipped_reason`` says so, and a UserWarning is issued.
+
+    Raises:
+        ValueError: diagram has no GetGraphvizString, or max_depth is not None or an int >= 0.
+        RuntimeError: ``dot`` failed (its exit code and stderr are in the message) or timed out.
+    """
+    if not hasattr(diagram, "GetGraphvizString"):
+        raise ValueError(f"diagram must be a Drake System or Diagram; got {type(diagram).__name__}")
+    if max_depth is not None and (isinstance(max_depth, bool) or not isinstance(max_depth, int)
+                                  or max_depth < 0):
+        raise ValueError(f"max_depth must be None or an integer >= 0; got {max_depth!r}")
+    dot_path = Path(dot_path)
+    svg_path = Path(svg_path) if svg_path is not None else dot_path.with_suffix(".svg")
+    dot_path.parent.mkdir(parents=True, exist_ok=True)
+    dot_path.write_text(diagram.GetGraphvizString(max_depth=max_depth), encoding="utf-8")
+    dot = shutil.which("dot")
+    if dot is None:
+        reason = ("svg not written: Graphviz's 'dot' was not found on PATH (install Graphviz, "
+                  "e.g. apt-get install graphviz); the .dot file was written")
+        warnings.warn(f"DiagramToGraphviz: {reason}: {dot_path}", UserWarning, stacklevel=2)
+        return GraphvizFiles(dot_path, None, reason)
+    svg_path.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        result = subprocess.run([dot, "-Tsvg", str(dot_path), "-o", str(svg_path)],
+                                capture_output=True, text=True, timeout=timeout, check=False)
+    except subprocess.TimeoutExpired as err:
+        raise RuntimeError(f"Graphviz 'dot' took more than {timeout} s on {dot_path}") from err
+    if result.returncode != 0:
+        raise RuntimeError(
+            f"Graphviz 'dot' failed (exit code {result.returncode}) rendering {dot_path} to "
+            f"{svg_path}: {result.stderr.strip()}"
+        )
+    return GraphvizFiles(dot_path, svg_path, None)
