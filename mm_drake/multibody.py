@@ -35,7 +35,15 @@ from pydrake.multibody.plant import (
     MultibodyPlant,
     MultibodyPlant_,
 )
-from pydrake.multibody.tree import FrameIndex, JacobianWrtVariable, JointIndex, ModelInstanceIndex
+from pydrake.multibody.tree import (
+    BodyIndex,
+    FrameIndex,
+    JacobianWrtVariable,
+    JointIndex,
+    ModelInstanceIndex,
+    MultibodyForces_,
+)
+from pydrake.symbolic import Expression, ExpressionKind, Variable
 from pydrake.systems.framework import DiagramBuilder
 
 __all__ = [
@@ -235,11 +243,16 @@ class MultibodyDynamics:
     """D(q), C(q, qdot) qdot and g(q) of eq. 7, and kinematics, from a MultibodyPlant.
 
     A thin wrapper that owns ONE context of the plant it holds: each call writes q (and qdot)
-    into that context and asks Drake. The plant is a ``MultibodyPlant_[float]`` or a
-    ``MultibodyPlant_[AutoDiffXd]`` (see :meth:`ToAutoDiffXd`); arguments are 1-D arrays of n
-    entries of that scalar type (a float plant also takes anything ``np.asarray(x, float)``
-    accepts; an AutoDiffXd plant also takes floats). The checked methods raise ValueError naming
-    the argument for a wrong shape, and for NaN or inf entries.
+    into that context and asks Drake. The plant is a ``MultibodyPlant_[float]``, a
+    ``MultibodyPlant_[AutoDiffXd]`` or a ``MultibodyPlant_[Expression]`` (see
+    :meth:`ToAutoDiffXd`, :meth:`ToSymbolic`); arguments are 1-D arrays of n entries of that
+    scalar type (a float plant also takes anything ``np.asarray(x, float)`` accepts; the other
+    plants also take floats, a symbolic plant also ``Variable``s). The checked methods raise
+    ValueError naming the argument for a wrong shape, and for NaN or inf entries (of a float, of
+    an AutoDiffXd's value, of a constant Expression).
+
+    Mass-error studies: :meth:`ScaleMassesAndInertias` scales every body's mass and inertia in
+    this object's context (the plant itself, and its default context, are untouched).
 
     :meth:`CalcDynamicsTerms` is the hot-path call (one write of q and qdot, three Drake calls,
     a shape check only); :meth:`CalcDynamicsTermsUnchecked` skips even that.
@@ -263,10 +276,12 @@ class MultibodyDynamics:
             self._scalar_type = float
         elif isinstance(plant, MultibodyPlant_[AutoDiffXd]):
             self._scalar_type = AutoDiffXd
+        elif isinstance(plant, MultibodyPlant_[Expression]):
+            self._scalar_type = Expression
         else:
             raise ValueError(
-                "plant must be a MultibodyPlant_[float] or MultibodyPlant_[AutoDiffXd]; got "
-                f"{type(plant).__name__}"
+                "plant must be a MultibodyPlant_[float], MultibodyPlant_[AutoDiffXd] or "
+                f"MultibodyPlant_[Expression]; got {type(plant).__name__}"
             )
         ValidateMobileManipulatorPlant(plant, expected_joint_names)
         self._expected_joint_names = (
@@ -280,6 +295,7 @@ class MultibodyDynamics:
         self._p_BoBo_B = np.zeros(3)
         self._frames = {}
         self._position_names = tuple(j.name() for j in _JointsInPositionOrder(plant))
+        self._mass_scale = 1.0
 
     # --- Accessors -------------------------------------------------------------------------
 
@@ -300,8 +316,13 @@ class MultibodyDynamics:
 
     @property
     def scalar_type(self):
-        """``float`` or ``AutoDiffXd``."""
+        """``float``, ``AutoDiffXd`` or ``Expression``."""
         return self._scalar_type
+
+    @property
+    def mass_scale(self) -> float:
+        """The factor set by :meth:`ScaleMassesAndInertias` (1.0: the URDF's masses)."""
+        return self._mass_scale
 
     @property
     def joint_names(self) -> tuple[str, ...]:
@@ -309,10 +330,56 @@ class MultibodyDynamics:
         return self._position_names
 
     def ToAutoDiffXd(self) -> MultibodyDynamics:
-        """The same object on ``plant.ToAutoDiffXd()`` (a new plant and context)."""
+        """The same object on ``plant.ToAutoDiffXd()`` (a new plant and context, with the same
+        :attr:`mass_scale`)."""
         if self._scalar_type is AutoDiffXd:
             raise ValueError("This MultibodyDynamics already holds a MultibodyPlant_[AutoDiffXd].")
-        return MultibodyDynamics(self._plant.ToAutoDiffXd(), self._expected_joint_names)
+        if self._scalar_type is not float:
+            raise ValueError(
+                "ToAutoDiffXd() needs a MultibodyDynamics on a MultibodyPlant_[float]; this one "
+                f"holds a MultibodyPlant_[{self._scalar_type.__name__}]."
+            )
+        out = MultibodyDynamics(self._plant.ToAutoDiffXd(), self._expected_joint_names)
+        return out.ScaleMassesAndInertias(self._mass_scale)
+
+    def ToSymbolic(self) -> MultibodyDynamics:
+        """The same object on ``plant.ToSymbolic()`` (a new plant and context, with the same
+        :attr:`mass_scale`)."""
+        if self._scalar_type is not float:
+            raise ValueError(
+                "ToSymbolic() needs a MultibodyDynamics on a MultibodyPlant_[float]; this one "
+                f"holds a MultibodyPlant_[{self._scalar_type.__name__}]."
+            )
+        out = MultibodyDynamics(self._plant.ToSymbolic(), self._expected_joint_names)
+        return out.ScaleMassesAndInertias(self._mass_scale)
+
+    def ScaleMassesAndInertias(self, factor) -> MultibodyDynamics:
+        """Sets every body's mass to ``factor`` times its URDF (default) mass in this object's
+        context, for mass-error studies; returns ``self``.
+
+        Drake keeps a body's spatial inertia as its mass, centre of mass and unit inertia, so
+        ``RigidBody.SetMass`` scales the rotational inertia with the mass: D(q), C(q, qdot) qdot
+        and g(q) all become ``factor`` times the URDF's. The factor is relative to the URDF, not
+        to the previous call (``ScaleMassesAndInertias(1.0)`` restores the URDF's masses).
+
+        Raises:
+            ValueError: ``factor`` is not a finite number > 0.
+        """
+        try:
+            value = float(factor)
+        except (TypeError, ValueError) as e:
+            raise ValueError(f"factor must be a finite number > 0; got {factor!r}") from e
+        if isinstance(factor, bool) or not (math.isfinite(value) and value > 0.0):
+            raise ValueError(f"factor must be a finite number > 0; got {factor!r}")
+        for i in range(self._plant.num_bodies()):
+            body = self._plant.get_body(BodyIndex(i))
+            if body.index() == self._plant.world_body().index():
+                continue
+            default_mass = body.default_mass()
+            if default_mass > 0.0:
+                body.SetMass(self._context, value * default_mass)
+        self._mass_scale = value
+        return self
 
     # --- Input checks --------------------------------------------------------------------------
 
@@ -329,6 +396,8 @@ class MultibodyDynamics:
             if not np.all(np.isfinite(array)):
                 raise ValueError(f"{name} must be finite (no NaN or inf); got {array}")
             return array
+        if self._scalar_type is Expression:
+            return self._CheckSymbolicVector(name, value)
         array = np.asarray(value)
         if array.dtype != object:
             try:
@@ -354,6 +423,29 @@ class MultibodyDynamics:
             if not math.isfinite(entry_value):
                 raise ValueError(f"{name}[{i}] must be finite (no NaN or inf); got {entry}")
         return array
+
+    def _CheckSymbolicVector(self, name: str, value) -> np.ndarray:
+        array = np.asarray(value, dtype=object)
+        self._CheckShape(name, array)
+        out = np.empty(self._n, dtype=object)
+        for i, entry in enumerate(array):
+            if isinstance(entry, (Expression, Variable)):
+                out[i] = Expression(entry)
+            elif isinstance(entry, (float, int, np.floating, np.integer)) and not isinstance(
+                entry, bool
+            ):
+                out[i] = Expression(float(entry))
+            else:
+                raise ValueError(
+                    f"{name}[{i}] is a {type(entry).__name__}; expected Expression, Variable or "
+                    "float"
+                )
+            kind = out[i].get_kind()
+            if kind == ExpressionKind.NaN or (
+                kind == ExpressionKind.Constant and not math.isfinite(out[i].Evaluate())
+            ):
+                raise ValueError(f"{name}[{i}] must be finite (no NaN or inf); got {entry}")
+        return out
 
     def _CheckShape(self, name: str, array: np.ndarray) -> None:
         if array.shape != self._shape:
@@ -410,6 +502,22 @@ class MultibodyDynamics:
         self._plant.SetPositions(self._context, q)
         self._plant.SetVelocities(self._context, qdot)
         return self._plant.CalcKineticEnergy(self._context)
+
+    def CalcInverseDynamics(self, q, qdot, qddot) -> np.ndarray:
+        """D(q) qddot + C(q, qdot) qdot + g(q): the generalized force that gives the
+        acceleration qddot (the left side of eq. 7), from ONE Drake call
+        (``MultibodyPlant.CalcInverseDynamics``, which returns M vdot + C v - tau_g)."""
+        q = self._CheckVector("q", q)
+        qdot = self._CheckVector("qdot", qdot)
+        qddot = self._CheckVector("qddot", qddot)
+        self._plant.SetPositions(self._context, q)
+        self._plant.SetVelocities(self._context, qdot)
+        return self._plant.CalcInverseDynamics(self._context, qddot, self.MakeZeroForces())
+
+    def MakeZeroForces(self):
+        """A zero ``MultibodyForces_[T]`` of this plant (the external forces of
+        ``CalcInverseDynamics``)."""
+        return MultibodyForces_[self._scalar_type](self._plant)
 
     def CalcDynamicsTerms(self, q, qdot):
         """(D(q), C(q, qdot) qdot, g(q)) of eq. 7 from one write of q and qdot.

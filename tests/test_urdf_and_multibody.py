@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, ExtractValue, InitializeAutoDiff
 from pydrake.multibody.plant import MultibodyPlant_
+from pydrake.symbolic import Expression
 from pydrake.systems.framework import DiagramBuilder
 
 from mm_drake.multibody import (
@@ -474,3 +475,46 @@ def test_bad_autodiff_input_rejected(dynamics_ad):
         dynamics_ad.CalcMassMatrix(InitializeAutoDiff(np.zeros(4)).ravel())
     with pytest.raises(ValueError, match=r"q\[0\] is a str"):
         dynamics_ad.CalcMassMatrix(np.array(["a", 0.0, 0.0, 0.0, 0.0], dtype=object))
+
+
+# --- Additions for the dynamics (issue 3): inverse dynamics, mass scaling, symbolic plant --------
+
+
+def test_inverse_dynamics_is_D_qddot_plus_bias(dynamics):
+    rng = np.random.default_rng(21)
+    for q, qdot, qddot in zip(_RandomQ(rng, 20), _RandomQdot(rng, 20), _RandomQdot(rng, 20)):
+        D, Cqdot, g = dynamics.CalcDynamicsTerms(q, qdot)
+        np.testing.assert_allclose(dynamics.CalcInverseDynamics(q, qdot, qddot),
+                                   D @ qddot + Cqdot + g, rtol=0, atol=RTOL * 100)
+    with pytest.raises(ValueError, match=r"qddot has shape \(4,\)"):
+        dynamics.CalcInverseDynamics(q, qdot, np.zeros(4))
+
+
+def test_scaled_masses_scale_D_and_bias(plant):
+    """D and C qdot are linear in the masses and inertias (Drake scales a body's rotational
+    inertia with its mass: SetMass keeps the unit inertia)."""
+    nominal = MultibodyDynamics(plant)
+    scaled = MultibodyDynamics(plant).ScaleMassesAndInertias(0.8)
+    assert scaled.mass_scale == 0.8 and nominal.mass_scale == 1.0
+    rng = np.random.default_rng(22)
+    for q, qdot in zip(_RandomQ(rng, 20), _RandomQdot(rng, 20)):
+        D0, C0, _ = nominal.CalcDynamicsTerms(q, qdot)
+        D1, C1, _ = scaled.CalcDynamicsTerms(q, qdot)
+        np.testing.assert_allclose(D1, 0.8 * D0, rtol=0, atol=RTOL)
+        np.testing.assert_allclose(C1, 0.8 * C0, rtol=0, atol=RTOL * 100)
+    # The plant's default context and other contexts are untouched.
+    np.testing.assert_allclose(nominal.CalcMassMatrix(q), D0, rtol=0, atol=0)
+    assert scaled.ToAutoDiffXd().mass_scale == 0.8 and scaled.ToSymbolic().mass_scale == 0.8
+
+
+def test_symbolic_wrapper(dynamics):
+    dynamics_sym = dynamics.ToSymbolic()
+    assert dynamics_sym.scalar_type is Expression
+    q = np.array([0.3, -0.2, 0.7, 1.1, -0.4])
+    D_sym = dynamics_sym.CalcMassMatrix(q)
+    D = dynamics.CalcMassMatrix(q)
+    np.testing.assert_allclose(np.vectorize(lambda e: e.Evaluate())(D_sym), D, rtol=0, atol=RTOL)
+    with pytest.raises(ValueError, match=r"q\[2\] must be finite"):
+        dynamics_sym.CalcMassMatrix(np.array([0.0, 0.0, np.nan, 0.0, 0.0]))
+    with pytest.raises(ValueError, match="needs a MultibodyDynamics on a MultibodyPlant_"):
+        dynamics_sym.ToAutoDiffXd()
