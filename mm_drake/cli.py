@@ -67,9 +67,9 @@ def BuildParser() -> argparse.ArgumentParser:
 
 
 def _RunChecks(model, quick: bool):
-    from mm_drake.verification import RunKinematicChecks
+    from mm_drake.verification import RunDynamicsChecks, RunKinematicChecks
 
-    return RunKinematicChecks(model, quick=quick)
+    return RunKinematicChecks(model, quick=quick) + RunDynamicsChecks(model, quick=quick)
 
 
 def _CmdVerify(args) -> int:

@@ -38,6 +38,10 @@ __all__ = [
     "CheckCompiledAgainstGeneric",
     "CheckConventionsAgree",
     "RunKinematicChecks",
+    "CheckReducedVsConstrained",
+    "CheckEnergyRate",
+    "CheckEnergyAndConstraintAlongTrajectory",
+    "RunDynamicsChecks",
     "FormatChecks",
 ]
 
@@ -313,3 +317,121 @@ def FormatChecks(results) -> str:
     lines.append(f"{len(results) - len(failed)} of {len(results)} checks passed"
                  + (f"; FAILED: {', '.join(failed)}" if failed else ""))
     return "\n".join(lines)
+
+
+# ---- dynamics (eqs. 7-8) ---------------------------------------------------------------------
+def _DefaultDynamics(model):
+    from mm_drake.dynamics import ReducedDynamics
+    from mm_drake.multibody import LoadMobileManipulatorPlant, MultibodyDynamics
+
+    return ReducedDynamics(model, MultibodyDynamics(LoadMobileManipulatorPlant()))
+
+
+def RandomInputs(model, num: int, seed: int = 30) -> np.ndarray:
+    """num random τ, uniform in [-5, 5] (N, N m)."""
+    return np.random.default_rng(seed).uniform(-5.0, 5.0, size=(num, model.num_actuators()))
+
+
+def CheckReducedVsConstrained(model, dynamics=None, num: int = 100, seed: int = 31):
+    """Eq. 8 (reduced) and eq. 7 solved as one KKT system give the same q̈ = S η̇ + Ṡ η.
+
+    Tolerance 1e-10 on accelerations of up to ~1e2 (rad/s², m/s²): both solve well-conditioned
+    linear systems (cond(M) ~ 5e3) in double precision.
+    """
+    dynamics = dynamics or _DefaultDynamics(model)
+    err = 0.0
+    for q, eta, tau in zip(RandomConfigurations(model, num, seed),
+                           RandomActuatorVelocities(model, num, seed),
+                           RandomInputs(model, num, seed)):
+        qdot = model.CalcQdot(q, eta)
+        qddot, _ = dynamics.CalcConstrainedDynamics(q, qdot, tau)
+        etadot = dynamics.CalcEtaDot(q, eta, tau)
+        qddot_reduced = model.CalcS(q) @ etadot + model.CalcSdot(q, eta) @ eta
+        err = max(err, np.max(np.abs(qddot - qddot_reduced)))
+    return CheckResult("reduced (eq. 8) = constrained KKT (eq. 7): qddot", err, 1e-10, num,
+                       "KKT solve with Lagrange multipliers")
+
+
+def CheckEnergyRate(model, dynamics=None, num: int = 100, seed: int = 32):
+    """d/dt ½ηᵀMη along the dynamics (AutoDiffXd time derivative) = input power ηᵀSᵀEτ
+    (g = 0 for this robot; the constraint force does no work)."""
+    dynamics = dynamics or _DefaultDynamics(model)
+    dynamics_ad = dynamics.ToAutoDiffXd()
+    err = 0.0
+    for q, eta, tau in zip(RandomConfigurations(model, num, seed),
+                           RandomActuatorVelocities(model, num, seed),
+                           RandomInputs(model, num, seed)):
+        qdot = model.CalcQdot(q, eta)
+        etadot = dynamics.CalcEtaDot(q, eta, tau)
+        q_ad = np.array([AutoDiffXd(a, np.array([b])) for a, b in zip(q, qdot)], dtype=object)
+        e_ad = np.array([AutoDiffXd(a, np.array([b])) for a, b in zip(eta, etadot)],
+                        dtype=object)
+        rate = dynamics_ad.CalcKineticEnergy(q_ad, e_ad).derivatives()[0]
+        power = dynamics.CalcInputPower(q, eta, tau)
+        err = max(err, abs(rate - power))
+    return CheckResult("dKE/dt = input power eta^T S^T E tau", err, 1e-10, num,
+                       "Drake AutoDiffXd")
+
+
+def SimulateUnforced(model, q0, eta0, duration: float, accuracy: float = 1e-10,
+                     dynamics=None):
+    """Simulates the plant with τ = 0 (Drake Simulator, default integrator at ``accuracy``);
+    returns (times, x) with x = [q; η] sampled every 10 ms."""
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
+
+    from mm_drake.plant import MobileManipulatorPlant
+
+    builder = DiagramBuilder()
+    plant = builder.AddSystem(MobileManipulatorPlant(model, dynamics))
+    zero = builder.AddSystem(ConstantVectorSource(np.zeros(model.num_actuators())))
+    builder.Connect(zero.get_output_port(), plant.GetInputPort("tau"))
+    logger = LogVectorOutput(plant.GetOutputPort("state"), builder, 0.01)
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    plant.SetStateInContext(plant.GetMyMutableContextFromRoot(context), q0, eta0)
+    simulator.get_mutable_integrator().set_target_accuracy(accuracy)
+    simulator.AdvanceTo(duration)
+    log = logger.FindLog(context)
+    return log.sample_times(), log.data()
+
+
+def CheckEnergyAndConstraintAlongTrajectory(model, dynamics=None, duration: float = 10.0,
+                                           seed: int = 33):
+    """τ = 0 for ``duration`` s from a random state: the kinetic energy stays constant
+    (relative drift; tolerance 1e-7 at integrator accuracy 1e-10, i.e. ~1e3 steps' worth of
+    local error) and |Aᵀq̇| stays at machine precision (tolerance 1e-14)."""
+    dynamics = dynamics or _DefaultDynamics(model)
+    q0 = RandomConfigurations(model, 1, seed)[0]
+    eta0 = RandomActuatorVelocities(model, 1, seed)[0]
+    times, x = SimulateUnforced(model, q0, eta0, duration, dynamics=dynamics)
+    n = model.num_positions()
+    energy = np.array([dynamics.CalcKineticEnergy(x[:n, i], x[n:, i]) for i in range(len(times))])
+    drift = float(np.max(np.abs(energy - energy[0])) / energy[0])
+    constraint = 0.0
+    if model.num_constraints():
+        constraint = max(float(np.max(np.abs(model.CalcA(x[:n, i]).T
+                                             @ model.CalcQdot(x[:n, i], x[n:, i]))))
+                         for i in range(len(times)))
+    return [
+        CheckResult(f"energy conserved, tau = 0, {duration:g} s (relative drift)", drift, 1e-7,
+                    len(times), "Drake Simulator, accuracy 1e-10"),
+        CheckResult(f"A^T qdot = 0 along the trajectory, {duration:g} s", constraint, 1e-14,
+                    len(times), "Drake Simulator"),
+    ]
+
+
+def RunDynamicsChecks(model=None, quick: bool = False) -> list[CheckResult]:
+    """The dynamics checks on a model (default: the paper's robot) and its URDF."""
+    from mm_drake.robots import PioneerCyton5Dof
+
+    model = model or PioneerCyton5Dof()
+    dynamics = _DefaultDynamics(model)
+    num = 25 if quick else 100
+    return [
+        CheckReducedVsConstrained(model, dynamics, num),
+        CheckEnergyRate(model, dynamics, num),
+        *CheckEnergyAndConstraintAlongTrajectory(model, dynamics, 2.0 if quick else 10.0),
+    ]

@@ -16,6 +16,8 @@ def test_verify_json_all_pass(capsys):
     names = [c["name"] for c in out["checks"]]
     assert any("AutoDiffXd" in n for n in names)
     assert any("MultibodyPlant" in n for n in names)
+    assert any("energy conserved" in n for n in names)
+    assert any("KKT" in n for n in names)
     assert all(c["passed"] for c in out["checks"])
 
 
