@@ -1,0 +1,387 @@
+"""The closed loop of the paper's Section 4: plant (eq. 8) + task-space controller (eqs. 9-11) +
+desired posture, built in ONE place, and its simulation with logs as numpy arrays.
+
+.. code-block:: text
+
+    DesiredPostureSource ──r_d, rdot_d, rddot_d──▶ TaskSpaceController ──tau──▶ Plant
+            ▲                                             ▲                      │
+            │                                             └──── plant_state ─────┘
+         trajectory
+
+:func:`BuildClosedLoop` returns a :class:`ClosedLoop` of named handles; :func:`Simulate` runs
+Drake's ``Simulator`` on it and returns a :class:`SimulationResult` (arrays, one row per logged
+sample, and the integrator's statistics) that can be saved as ``.npz`` or ``.csv``.
+
+Units are SI (m, rad, s, N, N m).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from pydrake.systems.analysis import (
+    GetIntegrationSchemes,
+    ResetIntegratorFromFlags,
+    Simulator,
+)
+from pydrake.systems.framework import DiagramBuilder, EventStatus
+from pydrake.systems.primitives import LogVectorOutput
+
+from mm_drake.controller import DesiredPostureSource, TaskSpaceController
+from mm_drake.dynamics import ReducedDynamics
+from mm_drake.multibody import LoadMobileManipulatorPlant, MultibodyDynamics
+from mm_drake.plant import MobileManipulatorPlant
+
+__all__ = [
+    "DEFAULT_LOG_PERIOD",
+    "DEFAULT_MAX_STEP",
+    "ClosedLoop",
+    "SimulationResult",
+    "BuildClosedLoop",
+    "MakeDefaultDynamics",
+    "Simulate",
+]
+
+#: Logging period [s] (100 Hz: resolves the closed loop's fastest designed mode, ~2 rad/s in the
+#: paper example, with > 300 samples per period).
+DEFAULT_LOG_PERIOD = 0.01
+#: Largest integration step [s] when ``max_step`` is not given (error-controlled integrators
+#: normally take smaller steps; this only stops one from stepping over the whole log period).
+DEFAULT_MAX_STEP = 0.1
+
+# Loggers: name -> (system attribute, port name).
+_LOGGED_PORTS = (
+    ("state", "plant", "state"),
+    ("r", "plant", "r"),
+    ("rdot", "plant", "rdot"),
+    ("lambda", "plant", "lambda"),
+    ("r_d", "source", "r_d"),
+    ("rdot_d", "source", "rdot_d"),
+    ("rddot_d", "source", "rddot_d"),
+    ("tau", "controller", "tau"),
+    ("posture_error", "controller", "posture_error"),
+    ("posture_error_rate", "controller", "posture_error_rate"),
+    ("manipulability", "controller", "manipulability"),
+)
+
+
+# Drake's schemes without an error estimate: they step at max_step.
+_FIXED_STEP_SCHEMES = frozenset({"explicit_euler", "runge_kutta2", "semi_explicit_euler"})
+
+
+def MakeDefaultDynamics(model, input_matrix=None) -> ReducedDynamics:
+    """A new ``ReducedDynamics`` of the paper's robot from its URDF (its own MultibodyPlant and
+    context)."""
+    return ReducedDynamics(model, MultibodyDynamics(LoadMobileManipulatorPlant()),
+                           input_matrix=input_matrix)
+
+
+def _CopyDynamics(model, dynamics) -> ReducedDynamics:
+    """A separate ReducedDynamics equal to ``dynamics``: the same MultibodyPlant (a new context
+    with the same mass scale) and input matrix."""
+    mb = dynamics.multibody_dynamics
+    copy = MultibodyDynamics(mb.plant, expected_joint_names=mb.joint_names)
+    copy.ScaleMassesAndInertias(mb.mass_scale)
+    return ReducedDynamics(model, copy, input_matrix=dynamics.input_matrix)
+
+
+@dataclass
+class ClosedLoop:
+    """Named handles of the closed-loop diagram built by :func:`BuildClosedLoop`."""
+
+    diagram: object
+    plant: object
+    controller: object
+    source: object
+    loggers: dict
+    model: object
+    trajectory: object
+    plant_dynamics: ReducedDynamics
+    controller_dynamics: ReducedDynamics
+    log_period: float
+
+
+def _Positive(name, value, unit):
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number > 0 ({unit}); got {value!r}") from None
+    if not (math.isfinite(x) and x > 0.0):
+        raise ValueError(f"{name} must be finite and > 0 ({unit}); got {value!r}")
+    return x
+
+
+def BuildClosedLoop(model, trajectory, Kp, Kd, *, plant_dynamics=None, controller_dynamics=None,
+                    input_matrix=None, null_space="damping", log_period=DEFAULT_LOG_PERIOD,
+                    **controller_options) -> ClosedLoop:
+    """Builds plant + controller + desired-posture source and loggers of every signal.
+
+    Args:
+        model: the ``MobileManipulatorModel``.
+        trajectory: the desired posture r_d(t) (p × 1 Drake ``Trajectory``, p the model's task
+            size), e.g. an ``mm_drake.trajectories.Circle``.
+        Kp, Kd: the gains of eq. 10 (see ``TaskSpaceController``).
+        plant_dynamics: the plant's ``ReducedDynamics`` (default: the URDF's, a new one).
+        controller_dynamics: the controller's own ``ReducedDynamics`` (default: a separate
+            instance of the same model as the plant's: a perfect model). Pass one with scaled
+            masses (``multibody_dynamics.ScaleMassesAndInertias``) for model-error studies.
+        input_matrix: E for the default dynamics (None: E = S).
+        null_space: the controller's null-space term (``"damping"``, ``"manipulability"``,
+            ``"none"``).
+        log_period: the loggers' period [s] > 0.
+        controller_options: passed on to ``TaskSpaceController`` (``null_space_damping``,
+            ``manipulability_gain``, ``damping``).
+
+    Loggers (``loggers`` dict keys): ``state`` ([q; η]), ``r``, ``rdot``, ``lambda`` (plant);
+    ``r_d``, ``rdot_d``, ``rddot_d`` (source); ``tau``, ``posture_error``,
+    ``posture_error_rate``, ``manipulability`` (controller).
+
+    Raises:
+        ValueError: the trajectory's size is not the model's p, a bad log period, or any error
+            of the systems' constructors (gains, options).
+    """
+    log_period = _Positive("log_period", log_period, "s")
+    p = model.num_task_coordinates()
+    rows = getattr(trajectory, "rows", None)
+    if rows is None:
+        raise ValueError(
+            f"trajectory must be a pydrake Trajectory; got {type(trajectory).__name__}"
+        )
+    if trajectory.rows() != p:
+        raise ValueError(
+            f"the trajectory has {trajectory.rows()} rows but the model's task posture has p = "
+            f"{p} coordinates {list(model.task_coordinate_names())}"
+        )
+    if plant_dynamics is None:
+        plant_dynamics = MakeDefaultDynamics(model, input_matrix)
+    if controller_dynamics is None:
+        controller_dynamics = _CopyDynamics(model, plant_dynamics)
+
+    builder = DiagramBuilder()
+    plant = builder.AddNamedSystem("plant", MobileManipulatorPlant(model, plant_dynamics))
+    controller = builder.AddNamedSystem(
+        "controller", TaskSpaceController(model, controller_dynamics, Kp, Kd,
+                                          null_space=null_space, **controller_options))
+    source = builder.AddNamedSystem("desired_posture", DesiredPostureSource(trajectory))
+    builder.Connect(plant.GetOutputPort("state"), controller.GetInputPort("plant_state"))
+    for name in ("r_d", "rdot_d", "rddot_d"):
+        builder.Connect(source.GetOutputPort(name), controller.GetInputPort(name))
+    builder.Connect(controller.GetOutputPort("tau"), plant.GetInputPort("tau"))
+    systems = {"plant": plant, "controller": controller, "source": source}
+    loggers = {}
+    for key, owner, port in _LOGGED_PORTS:
+        logger = LogVectorOutput(systems[owner].GetOutputPort(port), builder, log_period)
+        logger.set_name(f"log_{key}")
+        loggers[key] = logger
+    diagram = builder.Build()
+    diagram.set_name("closed_loop")
+    return ClosedLoop(diagram=diagram, plant=plant, controller=controller, source=source,
+                      loggers=loggers, model=model, trajectory=trajectory,
+                      plant_dynamics=plant_dynamics, controller_dynamics=controller_dynamics,
+                      log_period=log_period)
+
+
+@dataclass
+class SimulationResult:
+    """Logs of one closed-loop simulation, one row per logged sample (times ascending).
+
+    Arrays: ``times`` (N,), ``q`` (N, n), ``eta`` (N, m), ``r``, ``rdot``, ``r_d``, ``rdot_d``,
+    ``rddot_d``, ``posture_error`` (r̃, angles wrapped), ``posture_error_rate`` (N, p),
+    ``tau`` (N, m), ``lambda_`` (N, k; the constraint force λ, N), ``manipulability`` (N,).
+    ``stats``: the integrator and its statistics (``steps``, ``derivative_evaluations``,
+    ``wall_time`` [s] of ``AdvanceTo``, ``real_time_factor`` = simulated / wall time, step
+    sizes, error-control shrinkages) and the settings used.
+    """
+
+    times: np.ndarray
+    q: np.ndarray
+    eta: np.ndarray
+    r: np.ndarray
+    rdot: np.ndarray
+    r_d: np.ndarray
+    rdot_d: np.ndarray
+    rddot_d: np.ndarray
+    tau: np.ndarray
+    lambda_: np.ndarray
+    manipulability: np.ndarray
+    posture_error: np.ndarray
+    posture_error_rate: np.ndarray
+    stats: dict = field(default_factory=dict)
+    names: dict = field(default_factory=dict)
+
+    _ARRAYS = ("times", "q", "eta", "r", "rdot", "r_d", "rdot_d", "rddot_d", "tau", "lambda_",
+               "manipulability", "posture_error", "posture_error_rate")
+
+    def Arrays(self) -> dict:
+        """The arrays by name (``lambda`` for ``lambda_``)."""
+        return {("lambda" if k == "lambda_" else k): getattr(self, k) for k in self._ARRAYS}
+
+    def SaveNpz(self, path) -> Path:
+        """Writes every array and the stats (as 0-d arrays named ``stats_<key>``, strings
+        included) to a compressed ``.npz``; returns the path."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        data = dict(self.Arrays())
+        for key, value in self.stats.items():
+            data[f"stats_{key}"] = np.asarray(value)
+        for key, value in self.names.items():
+            data[f"names_{key}"] = np.asarray(value)
+        np.savez_compressed(path, **data)
+        return path
+
+    def SaveCsv(self, path) -> Path:
+        """Writes one row per sample: ``t`` then every signal's coordinates, with a header of
+        column names and units (e.g. ``q_x [m]``, ``tau_0 [N or N m]``); returns the path."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        columns = [("t [s]", self.times)]
+        for key, array in self.Arrays().items():
+            if key == "times":
+                continue
+            array = np.asarray(array)
+            if array.ndim == 1:
+                columns.append((key, array))
+                continue
+            labels = self.names.get(key) or [str(i) for i in range(array.shape[1])]
+            for j in range(array.shape[1]):
+                columns.append((f"{key}_{labels[j]}", array[:, j]))
+        with path.open("w", newline="") as f:
+            writer = csv.writer(f)
+            writer.writerow([name for name, _ in columns])
+            for i in range(len(self.times)):
+                writer.writerow([f"{col[i]:.17g}" for _, col in columns])
+        return path
+
+
+def _CheckInitial(name, value, size, names):
+    try:
+        x = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a vector of {size} numbers {list(names)}; got "
+                         f"{value!r}") from None
+    if x.shape != (size,):
+        raise ValueError(
+            f"{name} must have shape ({size},) (the coordinates {list(names)}); got shape "
+            f"{x.shape}"
+        )
+    if not np.all(np.isfinite(x)):
+        raise ValueError(f"{name} must be finite; got {x.tolist()}")
+    return x
+
+
+def Simulate(closed_loop: ClosedLoop, duration, *, q0, eta0=None, integrator="runge_kutta3",
+             accuracy=1e-6, max_step=None, progress=None) -> SimulationResult:
+    """Simulates the closed loop from t = 0 to ``duration`` with Drake's ``Simulator``.
+
+    Args:
+        closed_loop: from :func:`BuildClosedLoop` (each call makes a new Simulator and context,
+            so one closed loop can be simulated many times).
+        duration: simulated time [s], finite and > 0. The desired trajectory must cover
+            [0, duration] (or hold its end values): checked before simulating.
+        q0: initial q (n,). eta0: initial η (m,), default zeros.
+        integrator: a name from Drake's ``GetIntegrationSchemes()`` (``"runge_kutta3"``,
+            ``"runge_kutta5"``, ``"radau3"``, ``"bogacki_shampine3"``, ...).
+        accuracy: the integrator's target accuracy (error-controlled schemes; ignored by
+            fixed-step ones, which then step at ``max_step``).
+        max_step: largest step [s] (default :data:`DEFAULT_MAX_STEP`; the step of a fixed-step
+            scheme).
+        progress: optional ``callback(t, duration)`` called after every integration step.
+
+    Raises:
+        ValueError: a bad duration, initial state, integrator name or accuracy; a trajectory
+            that ends before ``duration`` or starts after 0; and, during the run, a NaN/inf
+            signal or a time outside the trajectory (the message names the port and time).
+    """
+    model = closed_loop.model
+    n, m = model.num_positions(), model.num_actuators()
+    duration = _Positive("duration", duration, "s")
+    q0 = _CheckInitial("q0", q0, n, model.position_names())
+    eta0 = (np.zeros(m) if eta0 is None else
+            _CheckInitial("eta0", eta0, m, model.actuator_velocity_names()))
+    schemes = GetIntegrationSchemes()
+    if integrator not in schemes:
+        raise ValueError(f"unknown integrator {integrator!r}; Drake's schemes are {schemes}")
+    accuracy = _Positive("accuracy", accuracy, "the integrator's relative accuracy")
+    max_step = DEFAULT_MAX_STEP if max_step is None else _Positive("max_step", max_step, "s")
+    if progress is not None and not callable(progress):
+        raise ValueError(f"progress must be a callable (t, duration); got {progress!r}")
+    trajectory = closed_loop.trajectory
+    hold = bool(getattr(trajectory, "hold", False))
+    if not hold:
+        start, end = trajectory.start_time(), trajectory.end_time()
+        if start > 0.0 or end < duration * (1.0 - 1e-12):
+            raise ValueError(
+                f"the desired trajectory covers [{start!r}, {end!r}] s but the simulation runs "
+                f"over [0, {duration!r}] s; make the trajectory longer (duration >= "
+                f"{duration!r} s), simulate less, or build it with hold=True to hold its end "
+                f"values ({trajectory!r})"
+            )
+
+    diagram = closed_loop.diagram
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    context.SetTime(0.0)
+    plant_context = closed_loop.plant.GetMyMutableContextFromRoot(context)
+    plant_context.get_mutable_continuous_state_vector().SetFromVector(
+        np.concatenate([q0, eta0]))
+    ig = ResetIntegratorFromFlags(simulator, integrator, max_step)
+    error_controlled = integrator not in _FIXED_STEP_SCHEMES
+    if error_controlled:
+        ig.set_target_accuracy(accuracy)
+    if progress is not None:
+        def Monitor(root_context):
+            progress(root_context.get_time(), duration)
+            return EventStatus.Succeeded()
+
+        simulator.set_monitor(Monitor)
+    start_wall = time.perf_counter()
+    simulator.Initialize()
+    init_wall = time.perf_counter() - start_wall
+    start_wall = time.perf_counter()
+    simulator.AdvanceTo(duration)
+    wall = time.perf_counter() - start_wall
+
+    logs = {key: logger.FindLog(context) for key, logger in closed_loop.loggers.items()}
+    times = logs["state"].sample_times().copy()
+    for key, log in logs.items():
+        if log.sample_times().shape != times.shape or np.any(log.sample_times() != times):
+            raise RuntimeError(f"logger {key!r} sampled at other times than the state's")
+
+    def Rows(key):
+        return logs[key].data().T.copy()
+
+    state = Rows("state")
+    stats = {
+        "integrator": integrator,
+        "error_controlled": bool(error_controlled),
+        "accuracy": accuracy if error_controlled else float("nan"),
+        "max_step": max_step,
+        "duration": duration,
+        "steps": int(ig.get_num_steps_taken()),
+        "derivative_evaluations": int(ig.get_num_derivative_evaluations()),
+        "step_shrinkages_from_error_control": int(
+            ig.get_num_step_shrinkages_from_error_control()),
+        "largest_step": float(ig.get_largest_step_size_taken()),
+        "smallest_adapted_step": float(ig.get_smallest_adapted_step_size_taken()),
+        "wall_time": wall,
+        "initialize_wall_time": init_wall,
+        "real_time_factor": duration / wall if wall > 0.0 else float("inf"),
+        "log_period": closed_loop.log_period,
+    }
+    task = list(model.task_coordinate_names())
+    names = {"q": list(model.position_names()), "eta": list(model.actuator_velocity_names()),
+             "r": task, "rdot": task, "r_d": task, "rdot_d": task, "rddot_d": task,
+             "posture_error": task, "posture_error_rate": task,
+             "tau": [f"{v}" for v in model.actuator_velocity_names()],
+             "lambda": [str(i) for i in range(model.num_constraints())]}
+    return SimulationResult(
+        times=times, q=state[:, :n], eta=state[:, n:], r=Rows("r"), rdot=Rows("rdot"),
+        r_d=Rows("r_d"), rdot_d=Rows("rdot_d"), rddot_d=Rows("rddot_d"), tau=Rows("tau"),
+        lambda_=Rows("lambda"), manipulability=Rows("manipulability")[:, 0],
+        posture_error=Rows("posture_error"), posture_error_rate=Rows("posture_error_rate"),
+        stats=stats, names=names)

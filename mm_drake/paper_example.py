@@ -1,0 +1,190 @@
+"""The paper's Figure 2 scenario: the 5-DOF Pioneer 3-DX + Cyton robot tracking an end-effector
+planar pose r_d(t) = (x_d, y_d, φ_d) under the controller of Section 4 (eqs. 9-11), from a
+non-zero initial error. The paper gives neither the trajectory, the gains, the initial state nor
+the duration; the choices below are stated with their reasons (NOTES.md, "Not in the excerpt").
+
+Desired trajectory: a counter-clockwise circle of radius R = 1.0 m about the origin, period
+T = 20 s, with the end effector's yaw along the direction of travel (``heading="tangent"``).
+
+- Reach: the arm is 0.150 + 0.168 = 0.318 m long, so with the arm ahead of the base the base
+  drives a circle of radius ≈ √(1.0² + 0.318²) ≈ 1.05 m: a smooth unicycle path, no cusps.
+- Speed: the end effector moves at R ω = 2π/20 ≈ 0.31 m/s and the base at about 0.33 m/s,
+  about a quarter of the Pioneer 3-DX's published 1.2 m/s top speed; the yaw rate is 0.31 rad/s
+  and the centripetal acceleration R ω² ≈ 0.10 m/s² (0.01 g: no slipping on a floor).
+- One period, 20 s, is simulated: long enough to see the error converge (below) and then the
+  steady tracking of a whole lap.
+
+Initial state: q0 = (0.90 m, −0.40 m, 1.45 rad, 0.25 rad, −0.25 rad), at rest (η0 = 0), while
+r_d(0) = (1.0 m, 0, π/2). The initial error r̃(0) ≈ (0.099 m, 0.084 m, 0.121 rad) and, since
+the robot is at rest and the desired pose is moving, r̃̇(0) = ṙ_d(0) = (0, 0.31 m/s, 0.31 rad/s).
+The arm starts bent (θ4 = 0.25 rad), well away from the planar-pose singularity θ4 = ±π/2
+(manipulability 0.206 of a maximum 0.212).
+
+Gains: K_p = ω_n² I and K_d = 2 ω_n I (critically damped, no overshoot per coordinate) with
+ω_n = 2 rad/s:
+
+- about 6× the trajectory's own frequency 2π/20 = 0.31 rad/s, so tracking errors from the
+  feed-forward's small model mismatches are corrected well inside a lap;
+- slow enough for the actuators: the peak error-correcting acceleration is about
+  ω_n² |r̃(0)| + 2 ω_n |r̃̇(0)| ≈ 1.7 m/s² at t = 0 and decays with time constant 0.5 s, and the
+  largest extra velocity a critically damped error adds, |r̃(0)| ω_n / e ≈ 0.07 m/s, keeps the
+  base far below 1.2 m/s;
+- the error settles (2 %) in about 5.8/ω_n ≈ 2.9 s, a seventh of the simulated 20 s: Figure 2's
+  converging error, then a flat line.
+
+Null space: ``null_space="manipulability"`` (gain k_w = 20, damping k_null = 2 1/s). With the
+default self-motion damping alone, the minimum-norm B⁺ splits every heading change equally
+between the base (φ̇) and joint 4 (θ̇4), so θ4 turns with the base and reaches the singularity
+θ4 = π/2 after about a quarter lap. The manipulability gradient keeps θ4 near 0 instead
+(its linearization about θ4 = 0 is the null-space mode s² + k_null s + k_w a4 / √2, a damped
+1 rad/s oscillation, tested).
+
+Integrator: Drake's error-controlled ``runge_kutta3`` with accuracy 1e-6: the closed loop is
+not stiff (its fastest designed mode is 2 rad/s), so an explicit scheme with error control is
+the cheapest; 1e-6 keeps the integration error a thousand times below the millimetre scale of
+the figures (and the eq. 10 test shows the logged error follows the analytic one to ~1e-7 at
+that accuracy).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from mm_drake.diagram import BuildClosedLoop, ClosedLoop, Simulate, SimulationResult
+from mm_drake.robots import PioneerCyton5Dof
+from mm_drake.trajectories import Circle
+
+__all__ = [
+    "PAPER_EXAMPLE",
+    "PIONEER_3DX_TOP_SPEED",
+    "PaperExampleConfig",
+    "PaperExampleRun",
+    "BuildPaperExample",
+    "RunPaperExample",
+]
+
+#: Published top speed of the Pioneer 3-DX [m/s].
+PIONEER_3DX_TOP_SPEED = 1.2
+
+
+@dataclass(frozen=True)
+class PaperExampleConfig:
+    """The Figure 2 scenario's numbers (see the module docstring for the reasons)."""
+
+    center: tuple = (0.0, 0.0)  # m
+    radius: float = 1.0  # m
+    period: float = 20.0  # s
+    duration: float = 20.0  # s
+    q0: tuple = (0.90, -0.40, 1.45, 0.25, -0.25)  # (m, m, rad, rad, rad)
+    eta0: tuple = (0.0, 0.0, 0.0, 0.0)  # (m/s, rad/s, rad/s, rad/s)
+    natural_frequency: float = 2.0  # ω_n, rad/s
+    null_space: str = "manipulability"
+    null_space_damping: float = 2.0  # k_null, 1/s
+    manipulability_gain: float = 20.0  # k_w
+    integrator: str = "runge_kutta3"
+    accuracy: float = 1e-6
+    log_period: float = 0.01  # s
+
+    @property
+    def Kp(self) -> np.ndarray:
+        """K_p = ω_n² I (3 × 3)."""
+        return self.natural_frequency**2 * np.eye(3)
+
+    @property
+    def Kd(self) -> np.ndarray:
+        """K_d = 2 ω_n I (critically damped)."""
+        return 2.0 * self.natural_frequency * np.eye(3)
+
+    def MakeTrajectory(self, duration=None) -> Circle:
+        """The desired circle, defined on [0, duration] (default: the config's duration)."""
+        return Circle(self.center, self.radius, self.period, heading="tangent",
+                      duration=self.duration if duration is None else duration)
+
+
+#: The scenario as used for the figures and the benchmark.
+PAPER_EXAMPLE = PaperExampleConfig()
+
+
+def BuildPaperExample(config: PaperExampleConfig = PAPER_EXAMPLE, duration=None, model=None,
+                      **kwargs) -> ClosedLoop:
+    """The scenario's closed loop (``BuildClosedLoop``; ``kwargs`` go to it, e.g.
+    ``controller_dynamics`` or ``log_period``)."""
+    model = PioneerCyton5Dof() if model is None else model
+    options = dict(null_space=config.null_space, null_space_damping=config.null_space_damping,
+                   manipulability_gain=config.manipulability_gain,
+                   log_period=config.log_period)
+    options.update(kwargs)
+    return BuildClosedLoop(model, config.MakeTrajectory(duration), config.Kp, config.Kd,
+                           **options)
+
+
+@dataclass
+class PaperExampleRun:
+    """What :func:`RunPaperExample` produced."""
+
+    config: PaperExampleConfig
+    closed_loop: ClosedLoop
+    result: SimulationResult
+    files: list = field(default_factory=list)
+    summary: dict = field(default_factory=dict)
+
+
+def Summarize(result: SimulationResult) -> dict:
+    """Numbers worth printing: initial and final errors, peaks of τ, |v|, λ, minimum
+    manipulability, integrator statistics."""
+    e = result.posture_error
+    settle_index = np.flatnonzero(result.times >= result.times[-1] - 5.0)
+    return {
+        "initial_error": e[0].tolist(),
+        "final_error": e[-1].tolist(),
+        "max_abs_error_last_5_s": np.max(np.abs(e[settle_index]), axis=0).tolist(),
+        "max_abs_tau": np.max(np.abs(result.tau), axis=0).tolist(),
+        "max_base_speed": float(np.max(np.abs(result.eta[:, 0]))),
+        "max_abs_lambda": float(np.max(np.abs(result.lambda_))) if result.lambda_.size else 0.0,
+        "min_manipulability": float(np.min(result.manipulability)),
+        **{k: result.stats[k] for k in ("steps", "derivative_evaluations", "wall_time",
+                                        "real_time_factor")},
+    }
+
+
+def RunPaperExample(out_dir, duration=None, *, config: PaperExampleConfig = PAPER_EXAMPLE,
+                    integrator=None, accuracy=None, progress=None, figures=True,
+                    save_data=True) -> PaperExampleRun:
+    """Simulates the Figure 2 scenario and writes its figures (PNG and SVG) and logs.
+
+    Args:
+        out_dir: the output folder (created).
+        duration: simulated time [s] (default the config's 20 s; shorter for quick runs).
+        config: the scenario.
+        integrator, accuracy: override the config's.
+        progress: ``callback(t, duration)`` after every step.
+        figures: write the figures (``mm_drake.plots.WritePaperFigures``).
+        save_data: write ``paper_example.npz`` and ``paper_example.csv``.
+
+    Returns:
+        A :class:`PaperExampleRun` with the result, the written files and a summary.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    duration = config.duration if duration is None else float(duration)
+    if not (math.isfinite(duration) and duration > 0.0):
+        raise ValueError(f"duration must be finite and > 0 s; got {duration!r}")
+    closed_loop = BuildPaperExample(config, duration=max(duration, config.duration))
+    result = Simulate(closed_loop, duration, q0=config.q0, eta0=config.eta0,
+                      integrator=integrator or config.integrator,
+                      accuracy=accuracy or config.accuracy, progress=progress)
+    files = []
+    if save_data:
+        files.append(result.SaveNpz(out / "paper_example.npz"))
+        files.append(result.SaveCsv(out / "paper_example.csv"))
+    if figures:
+        from mm_drake.plots import WritePaperFigures
+
+        files += WritePaperFigures(result, out, damping_threshold=(
+            closed_loop.controller.singularity_damping.threshold))
+    return PaperExampleRun(config=config, closed_loop=closed_loop, result=result, files=files,
+                           summary=Summarize(result))

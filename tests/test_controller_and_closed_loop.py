@@ -1,0 +1,511 @@
+"""The task-space controller (eqs. 9-11), the closed loop and the paper's Figure 2 scenario.
+
+What is checked, and why the tolerances are what they are:
+
+- eq. 10: with a perfect model and B of full rank, the logged r̃(t) is the analytic solution of
+  r̃̈ + K_d r̃̇ + K_p r̃ = 0 (per coordinate: critically, under- and over-damped gains). The only
+  difference left is the integration error, so the tolerance is the integrator's accuracy
+  setting (Drake's error control keeps each step's local error below it, and the error dynamics
+  contract: all their eigenvalues have Re <= -1), and a tighter accuracy must shrink the
+  deviation (it does, by ~100×): a modelling error would not.
+- Linearize: the closed loop converted to AutoDiffXd by Drake has the task eigenvalues K_p, K_d
+  prescribe (to 1e-6: the eigenvalues of a 9 × 9 matrix of O(10) entries computed to ~1e-14,
+  except for defective (repeated) ones, which are avoided by the choice of gains), and the others
+  are asserted with their reasons (self-motion, nonholonomic direction).
+- Hard cases: bounds derived in each test.
+- Bad inputs: the error type and the words that tell the user what to fix.
+"""
+
+import math
+
+import numpy as np
+import pytest
+from pydrake.autodiffutils import AutoDiffXd
+from pydrake.systems.framework import InputPortSelection, OutputPortSelection
+from pydrake.systems.primitives import Linearize
+from pydrake.trajectories import PiecewisePolynomial
+
+from mm_drake.controller import (
+    DEFAULT_NULL_SPACE_DAMPING,
+    DesiredPostureSource,
+    PredictedTaskEigenvalues,
+    SingularityDamping,
+    TaskSpaceController,
+    ValidateGain,
+)
+from mm_drake.diagram import BuildClosedLoop, MakeDefaultDynamics, Simulate
+from mm_drake.paper_example import PAPER_EXAMPLE, PIONEER_3DX_TOP_SPEED, RunPaperExample
+from mm_drake.robots import PioneerCyton5Dof
+from mm_drake.robots.pioneer_cyton import LINK4_LENGTH
+from mm_drake.trajectories import Circle, Constant
+
+N, M, P = 5, 4, 3
+
+
+@pytest.fixture(scope="module")
+def model():
+    return PioneerCyton5Dof()
+
+
+@pytest.fixture(scope="module")
+def dynamics(model):
+    return MakeDefaultDynamics(model)
+
+
+def _AnalyticError(t, e0, ed0, kp, kd):
+    """r̃(t) of r̃̈ + kd r̃̇ + kp r̃ = 0 from (e0, ed0), for every damping ratio."""
+    a = 0.5 * kd
+    disc = a * a - kp
+    if abs(disc) < 1e-14:
+        C, S = np.ones_like(t), t
+    elif disc < 0.0:
+        w = math.sqrt(-disc)
+        C, S = np.cos(w * t), np.sin(w * t) / w
+    else:
+        w = math.sqrt(disc)
+        C, S = np.cosh(w * t), np.sinh(w * t) / w
+    return np.exp(-a * t) * (e0 * C + (ed0 + a * e0) * S)
+
+
+def _QWithEndEffectorAt(model, phi, theta4, theta5, xy):
+    """q with the given angles and the base placed so that the end effector is at xy."""
+    q = np.array([0.0, 0.0, phi, theta4, theta5])
+    r = model.CalcPosture(q)
+    q[0] += xy[0] - r[0]
+    q[1] += xy[1] - r[1]
+    return q
+
+
+# ---- eq. 10 ------------------------------------------------------------------------------
+
+
+def test_closed_loop_error_is_the_analytic_solution_of_eq_10(model):
+    # One coordinate critically damped (s+2)², one under-damped, one over-damped.
+    kp = np.array([4.0, 9.0, 6.0])
+    kd = np.array([4.0, 3.0, 7.0])
+    duration = 6.0
+    trajectory = Circle([0.0, 0.0], 1.0, 20.0, duration=duration)
+    q0 = np.array([0.90, -0.40, 1.45, 0.25, -0.25])
+    eta0 = np.array([0.1, 0.5, -0.1, 0.2])
+    # The initial error and rate, independently of the controller.
+    r_d0 = trajectory.value(0.0)[:, 0]
+    rdot_d0 = trajectory.EvalDerivative(0.0, 1)[:, 0]
+    e0 = model.WrapPostureError(r_d0 - model.CalcPosture(q0))
+    ed0 = rdot_d0 - model.CalcB(q0) @ eta0
+    assert np.all(np.abs(e0) > 0.05) and np.all(np.abs(ed0) > 0.05)  # a real transient
+
+    # The manipulability null space keeps B far from singular (checked below), so B⁺ is exact.
+    closed_loop = BuildClosedLoop(model, trajectory, kp, kd, null_space="manipulability")
+    deviations = {}
+    for accuracy in (1e-6, 1e-8):
+        result = Simulate(closed_loop, duration, q0=q0, eta0=eta0, integrator="runge_kutta3",
+                          accuracy=accuracy)
+        assert result.manipulability.min() > 0.2 > SingularityDamping().threshold
+        np.testing.assert_allclose(result.posture_error[0], e0, atol=1e-15)
+        np.testing.assert_allclose(result.posture_error_rate[0], ed0, atol=1e-15)
+        analytic = np.column_stack(
+            [_AnalyticError(result.times, e0[i], ed0[i], kp[i], kd[i]) for i in range(P)])
+        deviation = float(np.max(np.abs(result.posture_error - analytic)))
+        # Seen: 4.2e-8 at 1e-6, 5.4e-10 at 1e-8.
+        assert deviation < accuracy, (accuracy, deviation)
+        deviations[accuracy] = deviation
+    assert deviations[1e-8] < 0.1 * deviations[1e-6]
+
+
+# ---- the float hot path against the literal eq. 9 and against AutoDiffXd ---------------------
+
+
+@pytest.mark.parametrize("null_space", ["damping", "manipulability", "none"])
+def test_fast_law_equals_the_literal_equations(model, dynamics, null_space):
+    """The "tau" output's float hot path (the unrolled law and one inverse-dynamics call)
+    equals CalcControl, which follows eqs. 9-11 as printed (M, m from CalcMandm,
+    τ = (SᵀE)⁻¹ (m + M a) by a generic solve), at random states, for diagonal and full gains,
+    with and without the singularity damping, and with a scaled-mass model. Tolerance: both are
+    O(100) floating-point operations on O(1-10) numbers; 1e-12 relative to |τ| leaves a wide
+    margin (seen: 1e-15)."""
+    rng = np.random.default_rng(7)
+    gains = [(4.0, 4.0), (np.array([[4.0, 1.0, 0.0], [1.0, 5.0, 0.5], [0.0, 0.5, 3.0]]),
+                          [1.0, 2.0, 3.0])]
+    scaled = MakeDefaultDynamics(model)
+    scaled.multibody_dynamics.ScaleMassesAndInertias(1.2)
+    worst = 0.0
+    for dyn in (dynamics, scaled):
+        for Kp, Kd in gains:
+            for damping in (SingularityDamping(), SingularityDamping(0.2, 0.05)):
+                c = TaskSpaceController(model, dyn, Kp, Kd, null_space=null_space,
+                                        damping=damping)
+                ctx = c.CreateDefaultContext()
+                for _ in range(15):
+                    q = rng.uniform(-3.0, 3.0, N)
+                    eta = rng.uniform(-1.0, 1.0, M)
+                    rd, rv, ra = rng.uniform(-1.0, 1.0, (3, P))
+                    for name, value in (("plant_state", np.concatenate([q, eta])),
+                                        ("r_d", rd), ("rdot_d", rv), ("rddot_d", ra)):
+                        c.GetInputPort(name).FixValue(ctx, value)
+                    tau = c.GetOutputPort("tau").Eval(ctx)
+                    ref = c.CalcControl(list(q), list(eta), list(rd), list(rv), list(ra))
+                    scale = 1.0 + np.max(np.abs(ref["tau"]))
+                    worst = max(worst, np.max(np.abs(tau - ref["tau"])) / scale)
+                    # The same through ReducedDynamics' own eq. 9.
+                    tau_idt = dyn.CalcInverseDynamicsTorque(q, eta, np.array(ref["a"]))
+                    worst = max(worst, np.max(np.abs(tau_idt - ref["tau"])) / scale)
+                    a, e, ed, w, lam2 = c._law(list(q), list(eta), list(rd), list(rv), list(ra))
+                    np.testing.assert_allclose(a, ref["a"], rtol=1e-12, atol=1e-12)
+                    np.testing.assert_allclose(e, ref["posture_error"], atol=1e-15)
+                    np.testing.assert_allclose(ed, ref["posture_error_rate"], atol=1e-12)
+                    assert w == pytest.approx(ref["manipulability"], abs=1e-14)
+                    assert w == pytest.approx(model.CalcManipulability(q), abs=1e-12)
+                    assert lam2 == pytest.approx(ref["damping"], abs=1e-15)
+    assert worst < 1e-12
+
+
+def test_controller_ports_and_autodiff_conversion(model, dynamics):
+    c = TaskSpaceController(model, dynamics, [4.0, 5.0, 6.0], 4.0, null_space="manipulability")
+    assert [c.get_input_port(i).get_name() for i in range(c.num_input_ports())] == [
+        "plant_state", "r_d", "rdot_d", "rddot_d"]
+    assert [c.get_output_port(i).get_name() for i in range(c.num_output_ports())] == [
+        "tau", "posture_error", "posture_error_rate", "manipulability"]
+    x = np.array([0.3, -0.2, 0.4, 0.5, -0.3, 0.2, 0.1, -0.3, 0.4])
+    rd, rv, ra = np.array([0.4, 0.1, 1.0]), np.array([0.1, -0.2, 0.3]), np.array([0.0, 0.1, 0.2])
+    ctx = c.CreateDefaultContext()
+    for name, value in (("plant_state", x), ("r_d", rd), ("rdot_d", rv), ("rddot_d", ra)):
+        c.GetInputPort(name).FixValue(ctx, value)
+    tau = c.GetOutputPort("tau").Eval(ctx)
+    e = c.GetOutputPort("posture_error").Eval(ctx)
+    np.testing.assert_allclose(e, model.WrapPostureError(rd - model.CalcPosture(x[:N])),
+                               atol=1e-15)
+    np.testing.assert_allclose(c.GetOutputPort("posture_error_rate").Eval(ctx),
+                               rv - model.CalcB(x[:N]) @ x[N:], atol=1e-15)
+    assert c.GetOutputPort("manipulability").Eval(ctx)[0] == pytest.approx(
+        model.CalcManipulability(x[:N]), abs=1e-14)
+    # The AutoDiffXd controller (generic algebra, AutoDiffXd dynamics) gives the same τ and the
+    # derivative of τ w.r.t. the state that central differences of the float one give.
+    c_ad = c.ToAutoDiffXd()
+    ctx_ad = c_ad.CreateDefaultContext()
+    x_ad = np.array([AutoDiffXd(v, np.eye(9)[i]) for i, v in enumerate(x)], dtype=object)
+    c_ad.GetInputPort("plant_state").FixValue(ctx_ad, x_ad)
+    for name, value in (("r_d", rd), ("rdot_d", rv), ("rddot_d", ra)):
+        c_ad.GetInputPort(name).FixValue(ctx_ad, np.array([AutoDiffXd(v) for v in value]))
+    tau_ad = c_ad.GetOutputPort("tau").Eval(ctx_ad)
+    np.testing.assert_allclose([v.value() for v in tau_ad], tau, rtol=1e-12, atol=1e-12)
+    J_ad = np.array([v.derivatives() for v in tau_ad])
+    J_fd = np.zeros((M, 9))
+    h = 1e-6
+    for i in range(9):
+        for sign in (1.0, -1.0):
+            xi = x.copy()
+            xi[i] += sign * h
+            c.GetInputPort("plant_state").FixValue(ctx, xi)
+            J_fd[:, i] += sign * c.GetOutputPort("tau").Eval(ctx) / (2 * h)
+    # Central differences: truncation ~h² |τ'''| and round-off ~1e-16 |τ| / h ≈ 1e-9.
+    np.testing.assert_allclose(J_ad, J_fd, atol=1e-6 * (1.0 + np.max(np.abs(J_fd))))
+
+
+# ---- Linearize ---------------------------------------------------------------------------------
+
+
+def _LinearizeAtRest(model, q0, null_space, **options):
+    Kp, Kd = [4.0, 9.0, 16.0], [5.0, 5.0, 6.0]  # distinct roots: -1, -4, -2.5±1.66j, -3±2.65j
+    closed_loop = BuildClosedLoop(model, Constant(model.CalcPosture(q0)), Kp, Kd,
+                                  null_space=null_space, log_period=1.0, **options)
+    diagram = closed_loop.diagram
+    context = diagram.CreateDefaultContext()
+    closed_loop.plant.GetMyMutableContextFromRoot(context).get_mutable_continuous_state_vector(
+    ).SetFromVector(np.concatenate([q0, np.zeros(M)]))
+    # Linearize converts the whole diagram to AutoDiffXd (ToAutoDiffXd) itself.
+    linear = Linearize(diagram, context, InputPortSelection.kNoInput,
+                       OutputPortSelection.kNoOutput)
+    return linear.A(), closed_loop, PredictedTaskEigenvalues(np.diag(Kp), np.diag(Kd))
+
+
+def _MatchEigenvalues(found, expected, tol):
+    """Removes each expected eigenvalue from ``found`` (nearest match); returns the rest."""
+    rest = list(found)
+    for ev in expected:
+        i = int(np.argmin([abs(f - ev) for f in rest]))
+        assert abs(rest[i] - ev) < tol, (ev, rest)
+        rest.pop(i)
+    return np.array(rest)
+
+
+def test_linearized_closed_loop_has_the_prescribed_eigenvalues(model):
+    q0 = np.array([0.3, -0.2, 0.4, 0.5, -0.3])
+    A, closed_loop, task = _LinearizeAtRest(model, q0, "damping")
+    assert A.shape == (N + M, N + M)
+    eigenvalues = np.linalg.eigvals(A)
+    # Six task eigenvalues: the roots of s² + k_d s + k_p per coordinate.
+    rest = _MatchEigenvalues(eigenvalues, task, 1e-6)
+    # Self-motion velocity (B's null space u = (0, 1, -1, 0)/√2): damped at -k_null; the right
+    # eigenvector is [-S u / k_null; u] exactly (J_r S u = B u = 0 decouples it from the task).
+    k_null = DEFAULT_NULL_SPACE_DAMPING
+    rest = _MatchEigenvalues(rest, [-k_null], 1e-9)
+    # The last two are 0: the self-motion POSITION (q along S u: r does not change, so nothing
+    # restores it) and the base's nonholonomic lateral direction A(q) (A^T q̇ = A^T S η = 0 at
+    # first order: the linearization cannot move it; left eigenvector [A; 0]).
+    np.testing.assert_allclose(rest, [0.0, 0.0], atol=1e-9)
+    S = model.CalcS(q0)
+    u = np.array([0.0, 1.0, -1.0, 0.0]) / math.sqrt(2.0)
+    np.testing.assert_allclose(model.CalcB(q0) @ u, 0.0, atol=1e-15)
+    v = np.concatenate([-S @ u / k_null, u])
+    np.testing.assert_allclose(A @ v, -k_null * v, atol=1e-12)
+    np.testing.assert_allclose(A @ np.concatenate([S @ u, np.zeros(M)]), 0.0, atol=1e-12)
+    lateral = np.concatenate([model.CalcA(q0)[:, 0], np.zeros(M)])
+    np.testing.assert_allclose(lateral @ A, 0.0, atol=1e-12)
+
+
+def test_linearization_with_the_manipulability_and_no_null_space_terms(model):
+    # Manipulability gradient at its maximum θ4 = 0 (an equilibrium): the self-motion gets a
+    # restoring term. There w = √2 a4 cos θ4 and, along u, θ4 = -σ/√2, so
+    # σ̈ = -k_null σ̇ - k_w a4 c_ε σ / √2, with c_ε = w / √(w² + ε²) of the regularized gradient.
+    q0 = np.array([0.3, -0.2, 0.4, 0.0, -0.3])
+    A, closed_loop, task = _LinearizeAtRest(model, q0, "manipulability")
+    k_w, k_null = 20.0, DEFAULT_NULL_SPACE_DAMPING
+    w = math.sqrt(2.0) * LINK4_LENGTH
+    c_eps = w / math.sqrt(w * w + 1e-6)
+    self_motion = np.roots([1.0, k_null, k_w * LINK4_LENGTH * c_eps / math.sqrt(2.0)])
+    rest = _MatchEigenvalues(np.linalg.eigvals(A), list(task) + list(self_motion), 1e-6)
+    np.testing.assert_allclose(rest, [0.0], atol=1e-9)  # only the nonholonomic direction
+    # No null-space term: the self-motion is a free double integrator (a defective zero, whose
+    # numerical eigenvalues are only ~sqrt(1e-16) accurate) and the lateral direction is 0.
+    A, _, task = _LinearizeAtRest(model, np.array([0.3, -0.2, 0.4, 0.5, -0.3]), "none")
+    rest = _MatchEigenvalues(np.linalg.eigvals(A), task, 1e-6)
+    np.testing.assert_allclose(rest, [0.0, 0.0, 0.0], atol=1e-6)
+
+
+# ---- hard cases --------------------------------------------------------------------------------
+
+
+def test_near_singularity_forces_stay_bounded_and_the_error_recovers(model, dynamics):
+    """Start 0.01 rad from θ4 = π/2 (w = 0.0021, deep in the damped zone w < w_0 = 0.03) while
+    the desired pose moves along the circle. The damped inverse keeps τ bounded; the
+    manipulability gradient turns the redundancy away from the singularity, after which the
+    error decays with the designed dynamics."""
+    q0 = _QWithEndEffectorAt(model, 0.0, math.pi / 2 - 0.01, 0.01, (1.0, 0.0))
+    assert model.CalcManipulability(q0) < 0.1 * SingularityDamping().threshold
+    closed_loop = BuildClosedLoop(model, Circle([0.0, 0.0], 1.0, 20.0, duration=10.0), 4.0, 4.0,
+                                  null_space="manipulability")
+    result = Simulate(closed_loop, 10.0, q0=q0)
+    w0 = closed_loop.controller.singularity_damping.threshold
+    damped = result.manipulability < w0
+    assert damped[0] and not damped[result.times > 2.0].any()  # it did pass the damped zone
+    # |F| <= 20 N accelerates the 11 kg robot at 1.8 m/s²: about 2.7x the 7.5 N the same task
+    # needs from the arm-straight configuration (seen: 10.4 N, 1.6 N m, 0.13 N m, 0.04 N m).
+    peak = np.max(np.abs(result.tau), axis=0)
+    assert peak[0] < 20.0 and peak[1] < 3.0 and np.all(peak[2:] < 0.5), peak
+    # After the damped zone (left at t ≈ 1.4 s, error ≈ 0.25 m) the error decays like
+    # (1 + ω t) e^(-ω t), ω = 2: below 0.25 · 13 · e^-12 ≈ 2e-5 by t = 8 s.
+    assert np.max(np.abs(result.posture_error[result.times >= 8.0])) < 1e-4
+    # Without the damping the exact pseudo-inverse at that state asks for forces ~1/σ_min:
+    inputs = ([1.0, 0.0, math.pi / 2], [0.0, 0.31, 0.31], [0.0, 0.0, 0.0])
+    undamped = TaskSpaceController(model, dynamics, 4.0, 4.0, null_space="manipulability",
+                                   damping=SingularityDamping(0.0, 0.0))
+    damped_c = closed_loop.controller
+    q_off = q0 + np.array([0.0, 0.0, 0.0, 0.0, 0.02])  # a small pose error to correct
+    tau_undamped = undamped.CalcControl(list(q_off), [0.0] * M, *inputs)["tau"]
+    tau_damped = damped_c.CalcControl(list(q_off), [0.0] * M, *inputs)["tau"]
+    assert np.max(np.abs(tau_undamped)) > 10.0 * np.max(np.abs(tau_damped))
+
+
+def _L1NormOfImpulseResponse(kp, kd):
+    """∫ |h(t)| dt for h the impulse response of 1/(s² + kd s + kp) (trapezoid on 40 s)."""
+    t = np.linspace(0.0, 40.0, 400001)
+    h = _AnalyticError(t, 0.0, 1.0, kp, kd)
+    return float(np.trapezoid(np.abs(h), t))
+
+
+@pytest.mark.parametrize("mass_factor", [0.8, 1.2])
+def test_mass_error_of_20_percent_gives_a_bounded_error(model, mass_factor):
+    """The controller's model has every mass and inertia scaled by s (D, C q̇ scale by s; g = 0).
+    Then τ = s (m + M a), the plant gives η̇ = s a + (s - 1) M⁻¹ m, and with B a = v (B⁺ exact):
+
+        r̃̈ + s K_d r̃̇ + s K_p r̃ = (1 - s) d(t),   d = r̈_d - Ḃη + B M⁻¹ m  (plant's M, m).
+
+    From r̃(0) = r̃̇(0) = 0, |r̃_i(t)| <= |1 - s| ‖h_s‖₁ sup|d_i|, h_s the impulse response of
+    1/(s² + s k_d s + s k_p) (an exact bound; ‖h_s‖₁ = 1/(s k_p) when h_s >= 0, s >= 1). d is
+    evaluated on the logged states with the plant's own dynamics; 2 % margin for the sampling."""
+    kp, kd = 4.0, 4.0
+    trajectory = Circle([0.0, 0.0], 1.0, 20.0, duration=10.0)
+    q0 = _QWithEndEffectorAt(model, math.pi / 2, 0.0, 0.0, (1.0, 0.0))
+    eta0 = np.linalg.pinv(model.CalcB(q0)) @ trajectory.EvalDerivative(0.0, 1)[:, 0]
+    plant_dynamics = MakeDefaultDynamics(model)
+    controller_dynamics = MakeDefaultDynamics(model)
+    controller_dynamics.multibody_dynamics.ScaleMassesAndInertias(mass_factor)
+    closed_loop = BuildClosedLoop(model, trajectory, kp, kd, plant_dynamics=plant_dynamics,
+                                  controller_dynamics=controller_dynamics,
+                                  null_space="manipulability")
+    result = Simulate(closed_loop, 10.0, q0=q0, eta0=eta0)
+    assert np.max(np.abs(result.posture_error[0])) < 1e-14
+    assert result.manipulability.min() > closed_loop.controller.singularity_damping.threshold
+    d = []
+    for q, eta, rddot_d in zip(result.q, result.eta, result.rddot_d):
+        _, B, Bdot_eta = model.CalcTaskKinematics(q, eta)
+        M_p, m_p = plant_dynamics.CalcMandm(q, eta)
+        d.append(rddot_d - Bdot_eta + B @ np.linalg.solve(M_p, m_p))
+    sup_d = np.max(np.abs(np.array(d)), axis=0)
+    bound = abs(1.0 - mass_factor) * _L1NormOfImpulseResponse(mass_factor * kp,
+                                                               mass_factor * kd) * sup_d
+    error = np.max(np.abs(result.posture_error), axis=0)
+    # Seen (s = 0.8): error (5.9, 5.8, 15.6) mm|mrad against bounds (6.7, 6.0, 18.2).
+    assert np.all(error <= 1.02 * bound + 1e-7), (error, bound)
+    assert np.all(error > 0.5 * bound)  # the model error does show, and the bound is tight
+    # And the same loop with a perfect model tracks to integration accuracy.
+    perfect = Simulate(BuildClosedLoop(model, trajectory, kp, kd, null_space="manipulability"),
+                       10.0, q0=q0, eta0=eta0)
+    assert np.max(np.abs(perfect.posture_error)) < 1e-6
+
+
+# ---- the paper example ---------------------------------------------------------------------------
+
+
+def test_paper_example_runs_converges_and_respects_the_speed_limit(tmp_path):
+    run = RunPaperExample(tmp_path)
+    result = run.result
+    assert result.times[-1] == pytest.approx(PAPER_EXAMPLE.duration)
+    e = result.posture_error
+    assert np.all(np.abs(e[0]) > 0.05)  # a non-zero initial error...
+    assert np.max(np.abs(e[result.times >= 10.0])) < 1e-6  # ...that converges (Figure 2)
+    assert np.max(np.abs(result.eta[:, 0])) < PIONEER_3DX_TOP_SPEED
+    assert result.manipulability.min() > 0.2
+    names = {p.name for p in run.files}
+    for stem in ("posture_error", "path", "actuators", "constraint_and_manipulability"):
+        assert {f"{stem}.png", f"{stem}.svg"} <= names
+    for path in run.files:
+        assert path.stat().st_size > 1000
+    data = np.load(tmp_path / "paper_example.npz")
+    np.testing.assert_array_equal(data["times"], result.times)
+    np.testing.assert_array_equal(data["lambda"], result.lambda_)
+    assert int(data["stats_derivative_evaluations"]) == result.stats["derivative_evaluations"]
+    with open(tmp_path / "paper_example.csv") as f:
+        header = f.readline().strip().split(",")
+        first = [float(v) for v in f.readline().strip().split(",")]
+    assert header[0] == "t [s]" and "q_theta4" in header and "tau_v" in header
+    assert len(first) == len(header)
+    assert first[header.index("posture_error_x_E")] == pytest.approx(e[0, 0], abs=1e-15)
+
+
+def test_simulate_reports_progress_and_statistics(model):
+    closed_loop = BuildClosedLoop(model, Constant([1.0, 0.0, 1.5]), 4.0, 4.0, log_period=0.1)
+    seen = []
+    result = Simulate(closed_loop, 1.0, q0=[0.9, -0.3, 1.5, 0.0, 0.0],
+                      progress=lambda t, T: seen.append((t, T)))
+    assert seen and seen[-1] == (pytest.approx(1.0), 1.0)
+    assert all(b[0] >= a[0] for a, b in zip(seen, seen[1:]))
+    assert len(result.times) == 11
+    stats = result.stats
+    assert stats["steps"] > 0 and stats["derivative_evaluations"] >= stats["steps"]
+    assert stats["wall_time"] > 0.0 and stats["real_time_factor"] > 0.0
+    fixed = Simulate(closed_loop, 1.0, q0=[0.9, -0.3, 1.5, 0.0, 0.0], integrator="runge_kutta2",
+                     max_step=1e-3)
+    assert not fixed.stats["error_controlled"] and fixed.stats["steps"] >= 1000
+
+
+# ---- bad input ---------------------------------------------------------------------------------
+
+
+def test_gains_must_be_symmetric_positive_definite(model, dynamics):
+    with pytest.raises(ValueError, match=r"Kp must be symmetric.*largest \|K - K\^T\|"):
+        TaskSpaceController(model, dynamics, [[4, 1, 0], [0, 4, 0], [0, 0, 4]], 4.0)
+    with pytest.raises(ValueError, match=r"Kd must be positive definite.*eigenvalues are "
+                                         r"\[-2.0, 1.0, 3.0\]"):
+        TaskSpaceController(model, dynamics, 4.0, [1.0, -2.0, 3.0])
+    with pytest.raises(ValueError, match=r"eigenvalues are \[-1.0, 3.0, 3.0\]"):
+        TaskSpaceController(model, dynamics, [[1, 2, 0], [2, 1, 0], [0, 0, 3]], 4.0)
+    with pytest.raises(ValueError, match="positive definite"):
+        ValidateGain("Kp", 0.0, 3)
+    with pytest.raises(ValueError, match="finite"):
+        ValidateGain("Kp", math.nan, 3)
+    with pytest.raises(ValueError, match=r"p = 3 entries.*got shape \(2,\)"):
+        ValidateGain("Kd", [1.0, 2.0], 3)
+    with pytest.raises(ValueError, match="must be a number"):
+        ValidateGain("Kd", "stiff", 3)
+    with pytest.raises(ValueError, match="null_space must be one of"):
+        TaskSpaceController(model, dynamics, 4.0, 4.0, null_space="joint_limits")
+    with pytest.raises(ValueError, match="null_space_damping"):
+        TaskSpaceController(model, dynamics, 4.0, 4.0, null_space_damping=-1.0)
+    np.testing.assert_array_equal(ValidateGain("Kp", [1.0, 2.0, 3.0], 3), np.diag([1.0, 2, 3]))
+
+
+def test_wrong_port_sizes_are_refused(model, dynamics):
+    c = TaskSpaceController(model, dynamics, 4.0, 4.0)
+    ctx = c.CreateDefaultContext()
+    with pytest.raises(RuntimeError, match=r"size=9 for input port 'plant_state'.*size=8"):
+        c.GetInputPort("plant_state").FixValue(ctx, np.zeros(8))
+    with pytest.raises(RuntimeError, match=r"size=3 for input port 'rddot_d'.*size=2"):
+        c.GetInputPort("rddot_d").FixValue(ctx, np.zeros(2))
+    with pytest.raises(ValueError, match=r"2 rows but the model's task posture has p = 3"):
+        BuildClosedLoop(model, Circle([0, 0], 1.0, 20.0, dim=2), 4.0, 4.0)
+
+
+def test_nan_inputs_raise_naming_the_port_and_time(model, dynamics):
+    c = TaskSpaceController(model, dynamics, 4.0, 4.0)
+    ctx = c.CreateDefaultContext()
+    ctx.SetTime(1.5)
+    x = np.zeros(N + M)
+    x[3] = math.nan
+    c.GetInputPort("plant_state").FixValue(ctx, x)
+    for name in ("r_d", "rdot_d", "rddot_d"):
+        c.GetInputPort(name).FixValue(ctx, np.zeros(P))
+    for port in ("tau", "posture_error"):
+        with pytest.raises(ValueError, match=r"'plant_state' holds non-finite values at "
+                                             r"t = 1.5 s: entries \[3\]"):
+            c.GetOutputPort(port).Eval(ctx)
+    c.GetInputPort("plant_state").FixValue(ctx, np.zeros(N + M))
+    c.GetInputPort("rdot_d").FixValue(ctx, np.array([0.0, math.inf, 0.0]))
+    with pytest.raises(ValueError, match=r"'rdot_d' holds non-finite values.*entries \[1\]"):
+        c.GetOutputPort("tau").Eval(ctx)
+    # A trajectory with a NaN, through the whole closed loop: the controller names r_d.
+    bad = PiecewisePolynomial.FirstOrderHold([0.0, 10.0], np.array([[1.0, math.nan],
+                                                                    [0.0, 0.0], [0.0, 0.0]]))
+    with pytest.raises(ValueError, match=r"input port 'r_d' holds non-finite values at t = "):
+        Simulate(BuildClosedLoop(model, bad, 4.0, 4.0), 1.0, q0=[1.0, -0.3, 1.5, 0.0, 0.0])
+    closed_loop = BuildClosedLoop(model, Constant([1.0, 0.0, 1.5]), 4.0, 4.0)
+    with pytest.raises(ValueError, match=r"q0 must be finite"):
+        Simulate(closed_loop, 1.0, q0=[1.0, math.nan, 1.5, 0.0, 0.0])
+    with pytest.raises(ValueError, match=r"eta0 must have shape \(4,\)"):
+        Simulate(closed_loop, 1.0, q0=np.zeros(N), eta0=np.zeros(5))
+    # A singular B with the damping switched off: an error, not forces of 1e17 N.
+    undamped = TaskSpaceController(model, dynamics, 4.0, 4.0, damping=SingularityDamping(0, 0))
+    ctx = undamped.CreateDefaultContext()
+    x = np.zeros(N + M)
+    x[3] = math.pi / 2
+    undamped.GetInputPort("plant_state").FixValue(ctx, x)
+    for name in ("r_d", "rdot_d", "rddot_d"):
+        undamped.GetInputPort(name).FixValue(ctx, np.zeros(P))
+    with pytest.raises(ValueError, match=r"B\(q\) B\(q\)\^T is singular at q = \[0.0, 0.0, 0.0, "
+                                         r"1.57.*damping is off"):
+        undamped.GetOutputPort("tau").Eval(ctx)
+
+
+def test_trajectory_ending_before_the_simulation_is_an_error(model):
+    short = Circle([0.0, 0.0], 1.0, 20.0, duration=3.0)
+    with pytest.raises(ValueError, match=r"covers \[0.0, 3.0\] s but the simulation runs over "
+                                         r"\[0, 5.0\] s.*hold=True"):
+        Simulate(BuildClosedLoop(model, short, 4.0, 4.0), 5.0, q0=[1.0, -0.3, 1.5, 0.0, 0.0])
+    # The source itself never extrapolates silently either.
+    source = DesiredPostureSource(short)
+    ctx = source.CreateDefaultContext()
+    ctx.SetTime(4.0)
+    with pytest.raises(ValueError, match=r"output port 'rdot_d' at t = 4.0 s.*outside the "
+                                         r"trajectory's span \[0.0, 3.0\]"):
+        source.GetOutputPort("rdot_d").Eval(ctx)
+    # hold=True is the documented way to run past the end.
+    held = Circle([0.0, 0.0], 1.0, 20.0, duration=3.0, hold=True)
+    result = Simulate(BuildClosedLoop(model, held, 4.0, 4.0, log_period=0.5), 4.0,
+                      q0=[1.0, -0.318, 1.5708, 0.0, 0.0])
+    np.testing.assert_allclose(result.rdot_d[-1], 0.0)
+
+
+def test_simulate_refuses_bad_settings(model):
+    closed_loop = BuildClosedLoop(model, Constant([1.0, 0.0, 1.5]), 4.0, 4.0)
+    q0 = [1.0, -0.3, 1.5, 0.0, 0.0]
+    for duration in (0.0, -1.0, math.inf, math.nan, "long"):
+        with pytest.raises(ValueError, match="duration must be"):
+            Simulate(closed_loop, duration, q0=q0)
+    with pytest.raises(ValueError, match=r"unknown integrator 'rk45'.*runge_kutta3"):
+        Simulate(closed_loop, 1.0, q0=q0, integrator="rk45")
+    with pytest.raises(ValueError, match="accuracy must be"):
+        Simulate(closed_loop, 1.0, q0=q0, accuracy=0.0)
+    with pytest.raises(ValueError, match=r"q0 must have shape \(5,\)"):
+        Simulate(closed_loop, 1.0, q0=[1.0, 2.0])
+    with pytest.raises(ValueError, match="log_period must be"):
+        BuildClosedLoop(model, Constant([1.0, 0.0, 1.5]), 4.0, 4.0, log_period=0.0)
