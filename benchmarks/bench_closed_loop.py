@@ -37,8 +37,9 @@ from mm_drake.multibody import LoadMobileManipulatorPlant
 from mm_drake.paper_example import PAPER_EXAMPLE, BuildPaperExample
 
 
-def SimulateClosedLoop(duration, log_period):
-    closed_loop = BuildPaperExample(PAPER_EXAMPLE, duration=duration, log_period=log_period)
+def SimulateClosedLoop(duration, log_period, desired_input="separate"):
+    closed_loop = BuildPaperExample(PAPER_EXAMPLE, duration=duration, log_period=log_period,
+                                    desired_input=desired_input)
     result = Simulate(closed_loop, duration, q0=PAPER_EXAMPLE.q0, eta0=PAPER_EXAMPLE.eta0,
                       integrator=PAPER_EXAMPLE.integrator, accuracy=PAPER_EXAMPLE.accuracy)
     return result.stats
@@ -160,6 +161,7 @@ def main(argv=None):
     for _ in range(args.repeats):
         runs["example"].append(SimulateClosedLoop(duration, PAPER_EXAMPLE.log_period))
         runs["no_log"].append(SimulateClosedLoop(duration, duration))
+        runs["stacked"].append(SimulateClosedLoop(duration, duration, "stacked"))
         runs["native"].append(SimulateNative(duration))
 
     def Median(key, field):
@@ -190,6 +192,10 @@ def main(argv=None):
     print(f"   native MultibodyPlant  {native:8.1f} µs   ({nat['steps']} steps, "
           f"{nat['derivative_evaluations']} evaluations)")
     print(f"   ratio                  {closed / native:8.2f} x   (target: 6x or better)")
+    stacked = MedianPerEvaluation("stacked")
+    print(f"   closed loop, stacked   {stacked:8.1f} µs   (desired_input='stacked': one desired "
+          "port instead of three)")
+    print(f"   ratio, stacked         {stacked / native:8.2f} x")
     print(f"   ratio with loggers     {MedianPerEvaluation('example') / native:8.2f} x\n")
 
     print("3. Each subsystem alone, µs per evaluation:")

@@ -118,7 +118,7 @@ def _Positive(name, value, unit):
 
 def BuildClosedLoop(model, trajectory, Kp, Kd, *, plant_dynamics=None, controller_dynamics=None,
                     input_matrix=None, null_space="damping", log_period=DEFAULT_LOG_PERIOD,
-                    **controller_options) -> ClosedLoop:
+                    desired_input="separate", **controller_options) -> ClosedLoop:
     """Builds plant + controller + desired-posture source and loggers of every signal.
 
     Args:
@@ -134,6 +134,10 @@ def BuildClosedLoop(model, trajectory, Kp, Kd, *, plant_dynamics=None, controlle
         null_space: the controller's null-space term (``"damping"``, ``"manipulability"``,
             ``"none"``).
         log_period: the loggers' period [s] > 0.
+        desired_input: ``"separate"`` (default: the source's r_d, rdot_d, rddot_d ports feed
+            the controller's) or ``"stacked"`` (its ``desired`` port feeds the controller's
+            single ``desired`` input: ~16 % cheaper per evaluation, see
+            ``mm_drake.controller.DESIRED_INPUTS``).
         controller_options: passed on to ``TaskSpaceController`` (``null_space_damping``,
             ``manipulability_gain``, ``damping``).
 
@@ -166,11 +170,15 @@ def BuildClosedLoop(model, trajectory, Kp, Kd, *, plant_dynamics=None, controlle
     plant = builder.AddNamedSystem("plant", MobileManipulatorPlant(model, plant_dynamics))
     controller = builder.AddNamedSystem(
         "controller", TaskSpaceController(model, controller_dynamics, Kp, Kd,
-                                          null_space=null_space, **controller_options))
+                                          null_space=null_space, desired_input=desired_input,
+                                          **controller_options))
     source = builder.AddNamedSystem("desired_posture", DesiredPostureSource(trajectory))
     builder.Connect(plant.GetOutputPort("state"), controller.GetInputPort("plant_state"))
-    for name in ("r_d", "rdot_d", "rddot_d"):
-        builder.Connect(source.GetOutputPort(name), controller.GetInputPort(name))
+    if desired_input == "stacked":
+        builder.Connect(source.GetOutputPort("desired"), controller.GetInputPort("desired"))
+    else:
+        for name in ("r_d", "rdot_d", "rddot_d"):
+            builder.Connect(source.GetOutputPort(name), controller.GetInputPort(name))
     builder.Connect(controller.GetOutputPort("tau"), plant.GetInputPort("tau"))
     systems = {"plant": plant, "controller": controller, "source": source}
     loggers = {}

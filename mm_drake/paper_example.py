@@ -88,6 +88,7 @@ class PaperExampleConfig:
     integrator: str = "runge_kutta3"
     accuracy: float = 1e-6
     log_period: float = 0.01  # s
+    desired_input: str = "separate"  # the controller's r_d, rdot_d, rddot_d ports
 
     @property
     def Kp(self) -> np.ndarray:
@@ -116,7 +117,7 @@ def BuildPaperExample(config: PaperExampleConfig = PAPER_EXAMPLE, duration=None,
     model = PioneerCyton5Dof() if model is None else model
     options = dict(null_space=config.null_space, null_space_damping=config.null_space_damping,
                    manipulability_gain=config.manipulability_gain,
-                   log_period=config.log_period)
+                   log_period=config.log_period, desired_input=config.desired_input)
     options.update(kwargs)
     return BuildClosedLoop(model, config.MakeTrajectory(duration), config.Kp, config.Kd,
                            **options)

@@ -383,6 +383,30 @@ def test_paper_example_runs_converges_and_respects_the_speed_limit(tmp_path):
     assert first[header.index("posture_error_x_E")] == pytest.approx(e[0, 0], abs=1e-15)
 
 
+def test_stacked_desired_input_is_the_same_closed_loop(model, dynamics):
+    """desired_input="stacked" (one 'desired' port) only changes how r_d, ṙ_d, r̈_d travel:
+    the same arithmetic on the same numbers, so the same trajectory to the last bit."""
+    trajectory = Circle([0.0, 0.0], 1.0, 20.0, duration=3.0)
+    q0 = PAPER_EXAMPLE.q0
+    runs = [Simulate(BuildClosedLoop(model, trajectory, 4.0, 4.0, null_space="manipulability",
+                                     desired_input=layout), 3.0, q0=q0)
+            for layout in ("separate", "stacked")]
+    np.testing.assert_array_equal(runs[0].times, runs[1].times)
+    np.testing.assert_array_equal(runs[0].q, runs[1].q)
+    np.testing.assert_array_equal(runs[0].tau, runs[1].tau)
+    c = TaskSpaceController(model, dynamics, 4.0, 4.0, desired_input="stacked")
+    assert [c.get_input_port(i).get_name() for i in range(c.num_input_ports())] == [
+        "plant_state", "desired"]
+    ctx = c.CreateDefaultContext()
+    c.GetInputPort("plant_state").FixValue(ctx, np.zeros(N + M))
+    c.GetInputPort("desired").FixValue(ctx, np.array([0.0] * 4 + [math.nan] + [0.0] * 4))
+    with pytest.raises(ValueError, match=r"'desired' holds non-finite values.*entries \[4\].*"
+                                         r"in rdot_d"):
+        c.GetOutputPort("tau").Eval(ctx)
+    with pytest.raises(ValueError, match="desired_input must be one of"):
+        TaskSpaceController(model, dynamics, 4.0, 4.0, desired_input="mux")
+
+
 def test_simulate_reports_progress_and_statistics(model):
     closed_loop = BuildClosedLoop(model, Constant([1.0, 0.0, 1.5]), 4.0, 4.0, log_period=0.1)
     seen = []
