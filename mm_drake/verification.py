@@ -42,6 +42,10 @@ __all__ = [
     "CheckEnergyRate",
     "CheckEnergyAndConstraintAlongTrajectory",
     "RunDynamicsChecks",
+    "AnalyticErrorOfEq10",
+    "CheckClosedLoopAgainstEq10",
+    "CheckLinearizedEigenvalues",
+    "RunClosedLoopChecks",
     "FormatChecks",
 ]
 
@@ -435,3 +439,86 @@ def RunDynamicsChecks(model=None, quick: bool = False) -> list[CheckResult]:
         CheckEnergyRate(model, dynamics, num),
         *CheckEnergyAndConstraintAlongTrajectory(model, dynamics, 2.0 if quick else 10.0),
     ]
+
+
+# ---- the closed loop (eqs. 9-11) --------------------------------------------------------------
+def AnalyticErrorOfEq10(t, e0, ed0, kp: float, kd: float) -> np.ndarray:
+    """r̃(t) solving r̃̈ + k_d r̃̇ + k_p r̃ = 0 from r̃(0) = e0, r̃̇(0) = ed0 (one coordinate, any
+    damping ratio)."""
+    import math
+
+    t = np.asarray(t, dtype=float)
+    a = 0.5 * kd
+    disc = a * a - kp
+    if abs(disc) < 1e-14:
+        C, S = np.ones_like(t), t
+    elif disc < 0.0:
+        w = math.sqrt(-disc)
+        C, S = np.cos(w * t), np.sin(w * t) / w
+    else:
+        w = math.sqrt(disc)
+        C, S = np.cosh(w * t), np.sinh(w * t) / w
+    return np.exp(-a * t) * (e0 * C + (ed0 + a * e0) * S)
+
+
+def CheckClosedLoopAgainstEq10(model=None, duration: float = 6.0, accuracy: float = 1e-8):
+    """With a perfect model and B of full rank, the logged task error of the closed loop equals
+    the analytic solution of eq. 10 from the same initial error and rate, per coordinate
+    (K_p = diag(4, 9, 6), K_d = diag(4, 3, 7): critically, under- and over-damped).
+    Tolerance 1e-7 at integrator accuracy 1e-8 (the error is O(0.1)); seen ~5e-10."""
+    from mm_drake.diagram import BuildClosedLoop, Simulate
+    from mm_drake.robots import PioneerCyton5Dof
+    from mm_drake.trajectories import Circle
+
+    model = model or PioneerCyton5Dof()
+    kp, kd = np.array([4.0, 9.0, 6.0]), np.array([4.0, 3.0, 7.0])
+    trajectory = Circle([0.0, 0.0], 1.0, 20.0, duration=duration)
+    q0 = np.array([0.90, -0.40, 1.45, 0.25, -0.25])
+    eta0 = np.array([0.1, 0.5, -0.1, 0.2])
+    e0 = model.WrapPostureError(trajectory.value(0.0)[:, 0] - model.CalcPosture(q0))
+    ed0 = trajectory.EvalDerivative(0.0, 1)[:, 0] - model.CalcB(q0) @ eta0
+    closed_loop = BuildClosedLoop(model, trajectory, kp, kd, null_space="manipulability")
+    result = Simulate(closed_loop, duration, q0=q0, eta0=eta0, accuracy=accuracy)
+    analytic = np.column_stack([AnalyticErrorOfEq10(result.times, e0[i], ed0[i], kp[i], kd[i])
+                                for i in range(len(kp))])
+    err = float(np.max(np.abs(result.posture_error - analytic)))
+    return CheckResult(f"closed loop = analytic eq. 10 error, {duration:g} s", err, 1e-7,
+                       len(result.times), f"closed form, integrator accuracy {accuracy:g}")
+
+
+def CheckLinearizedEigenvalues(model=None):
+    """Drake's Linearize (AutoDiffXd) of the closed loop at rest, regulating r_d = r(q0):
+    six eigenvalues are the roots of s² + k_d s + k_p per task coordinate (K_p = diag(4, 9,
+    16), K_d = diag(5, 5, 6)); reported: the largest distance to the nearest prescribed root
+    (each matched once). Tolerance 1e-6."""
+    from pydrake.systems.framework import InputPortSelection, OutputPortSelection
+    from pydrake.systems.primitives import Linearize
+
+    from mm_drake.diagram import BuildClosedLoop
+    from mm_drake.robots import PioneerCyton5Dof
+    from mm_drake.trajectories import Constant
+
+    model = model or PioneerCyton5Dof()
+    q0 = np.array([0.3, -0.2, 0.4, 0.5, -0.3])
+    kp, kd = np.array([4.0, 9.0, 16.0]), np.array([5.0, 5.0, 6.0])
+    closed_loop = BuildClosedLoop(model, Constant(model.CalcPosture(q0)), kp, kd,
+                                  log_period=1.0)
+    context = closed_loop.diagram.CreateDefaultContext()
+    closed_loop.plant.SetStateInContext(closed_loop.plant.GetMyMutableContextFromRoot(context),
+                                        q0, np.zeros(model.num_actuators()))
+    linear = Linearize(closed_loop.diagram, context, InputPortSelection.kNoInput,
+                       OutputPortSelection.kNoOutput)
+    found = list(np.linalg.eigvals(linear.A()))
+    err = 0.0
+    for k_p, k_d in zip(kp, kd):
+        for root in np.roots([1.0, k_d, k_p]):
+            i = int(np.argmin([abs(f - root) for f in found]))
+            err = max(err, abs(found.pop(i) - root))
+    return CheckResult("Linearize(closed loop): task eigenvalues = roots of s^2+kd s+kp", err,
+                       1e-6, 6, "Drake Linearize (AutoDiffXd)")
+
+
+def RunClosedLoopChecks(model=None, quick: bool = False) -> list[CheckResult]:
+    """The closed-loop checks (the paper's robot by default)."""
+    return [CheckClosedLoopAgainstEq10(model, duration=3.0 if quick else 6.0),
+            CheckLinearizedEigenvalues(model)]

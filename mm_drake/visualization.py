@@ -18,6 +18,7 @@ frames, E the end effector; ``X_WF`` the pose of frame F in W. Units are SI (m, 
 from __future__ import annotations
 
 import math
+import re
 import shutil
 import subprocess
 import warnings
@@ -726,9 +727,28 @@ class GraphvizFiles:
     svg_skipped_reason: str | None = None
 
 
+_GRAPHVIZ_ID = re.compile(r"(?<![A-Za-z0-9])(_|cluster|s)(\d+)(?=[A-Za-z:\s\[{;]|$)")
+
+
+def NormalizeGraphvizIds(dot: str) -> str:
+    """Renumbers the system ids in a ``GetGraphvizString`` text (``_17``, ``cluster17…``,
+    ``s3``) in order of first appearance. Drake's ids count every system made in the process,
+    so without this the text of one diagram depends on what was built before it; with it, the
+    text is a function of the diagram alone (used to detect a stale committed diagram)."""
+    numbers: dict[str, str] = {}
+
+    def Sub(match):
+        prefix, number = match.group(1), match.group(2)
+        new = numbers.setdefault(number, str(len(numbers)))
+        return prefix + new
+
+    return _GRAPHVIZ_ID.sub(Sub, dot)
+
+
 def DiagramToGraphviz(diagram, dot_path, svg_path=None, *, max_depth: int | None = None,
                       timeout: float = 120.0) -> GraphvizFiles:
-    """Writes ``diagram.GetGraphvizString(max_depth=max_depth)`` to ``dot_path`` and, if
+    """Writes ``diagram.GetGraphvizString(max_depth=max_depth)`` (ids normalized by
+    :func:`NormalizeGraphvizIds`) to ``dot_path`` and, if
     Graphviz's ``dot`` is on PATH, renders it to ``svg_path`` (default: ``dot_path`` with the
     suffix .svg).
 
@@ -753,7 +773,8 @@ def DiagramToGraphviz(diagram, dot_path, svg_path=None, *, max_depth: int | None
     dot_path = Path(dot_path)
     svg_path = Path(svg_path) if svg_path is not None else dot_path.with_suffix(".svg")
     dot_path.parent.mkdir(parents=True, exist_ok=True)
-    dot_path.write_text(diagram.GetGraphvizString(max_depth=max_depth), encoding="utf-8")
+    dot_path.write_text(NormalizeGraphvizIds(diagram.GetGraphvizString(max_depth=max_depth)),
+                        encoding="utf-8")
     dot = shutil.which("dot")
     if dot is None:
         reason = ("svg not written: Graphviz's 'dot' was not found on PATH (install Graphviz, "
