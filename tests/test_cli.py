@@ -52,3 +52,66 @@ def test_bad_arguments_give_one_line_error_and_usage_hint(argv, message):
     assert message in proc.stderr
     assert "--help" in proc.stderr
     assert "Traceback" not in proc.stderr
+
+
+def test_simulate_writes_figures_logs_and_summary(tmp_path, capsys):
+    out = tmp_path / "sim"
+    assert main(["simulate", "--duration", "1.5", "--no-progress", "--out", str(out),
+                 "--kp", "4", "--kd", "4,4,4", "--accuracy", "1e-6"]) == 0
+    for name in ["simulation.npz", "simulation.csv", "summary.json", "posture_error.png",
+                 "posture_error.svg", "path.png", "actuators.svg",
+                 "constraint_and_manipulability.png"]:
+        assert (out / name).stat().st_size > 1000, name
+    summary = json.loads((out / "summary.json").read_text())
+    for key in ["initial_error", "final_error", "max_abs_tau", "derivative_evaluations",
+                "wall_time", "steps"]:
+        assert key in summary
+    assert summary["derivative_evaluations"] > summary["steps"] > 0
+    # 1.5 s of critically damped convergence at ω_n = 2: the error shrinks (e^{-3}·(1+3) ≈ 0.2).
+    assert max(map(abs, summary["final_error"])) < 0.5 * max(map(abs, summary["initial_error"]))
+    import numpy as np
+
+    data = np.load(out / "simulation.npz")
+    assert data["q"].shape[1] == 5 and data["times"][-1] == pytest.approx(1.5)
+    assert "wrote" in capsys.readouterr().out
+
+
+def test_simulate_lemniscate_runs(tmp_path):
+    assert main(["simulate", "--trajectory", "lemniscate", "--duration", "1", "--no-progress",
+                 "--no-figures", "--out", str(tmp_path)]) == 0
+    assert (tmp_path / "summary.json").exists()
+
+
+def test_diagram_writes_dot_and_svg(tmp_path):
+    import shutil
+
+    assert main(["diagram", "--out", str(tmp_path)]) == 0
+    dot = (tmp_path / "closed_loop.dot").read_text()
+    assert "MobileManipulatorPlant" in dot and "TaskSpaceController" in dot
+    if shutil.which("dot"):
+        assert (tmp_path / "closed_loop.svg").read_text().lstrip().startswith("<?xml")
+
+
+def test_animate_writes_a_self_contained_html(tmp_path):
+    html = tmp_path / "a.html"
+    assert main(["animate", "--duration", "1", "--html", str(html), "--out", str(tmp_path)]) == 0
+    text = html.read_text()
+    assert len(text) > 100_000 and "<html" in text.lower()
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["simulate", "--duration", "-2"], "expected a finite number > 0"),
+    (["simulate", "--duration", "nan"], "expected a finite number > 0"),
+    (["simulate", "--kp", "a,b"], "expected a number or comma-separated numbers"),
+    (["simulate", "--kp", "1,2"], "Kp must be a scalar, a vector of p = 3 entries"),
+    (["simulate", "--kd", "1,-2,3", "--duration", "1"], "Kd must be positive definite"),
+    (["simulate", "--trajectory", "spiral"], "invalid choice: 'spiral'"),
+    (["simulate", "--preset", "ur5"], "unknown preset 'ur5'"),
+    (["simulate", "--integrator", "euler_forward", "--duration", "1"], "integrator"),
+])
+def test_bad_simulate_arguments(argv, message):
+    proc = subprocess.run([sys.executable, "-m", "mm_drake.cli", *argv, "--no-progress"],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2, proc.stderr
+    assert message in proc.stderr
+    assert "Traceback" not in proc.stderr and "--help" in proc.stderr
