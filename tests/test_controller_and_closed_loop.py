@@ -106,7 +106,7 @@ def test_closed_loop_error_is_the_analytic_solution_of_eq_10(model):
         analytic = np.column_stack(
             [_AnalyticError(result.times, e0[i], ed0[i], kp[i], kd[i]) for i in range(P)])
         deviation = float(np.max(np.abs(result.posture_error - analytic)))
-        # Seen: 4.2e-8 at 1e-6, 5.4e-10 at 1e-8.
+        # Seen: 3.8e-8 at 1e-6, 4.9e-10 at 1e-8.
         assert deviation < accuracy, (accuracy, deviation)
         deviations[accuracy] = deviation
     assert deviations[1e-8] < 0.1 * deviations[1e-6]
@@ -121,8 +121,9 @@ def test_fast_law_equals_the_literal_equations(model, dynamics, null_space):
     equals CalcControl, which follows eqs. 9-11 as printed (M, m from CalcMandm,
     τ = (SᵀE)⁻¹ (m + M a) by a generic solve), at random states, for diagonal and full gains,
     with and without the singularity damping, and with a scaled-mass model. Tolerance: both are
-    O(100) floating-point operations on O(1-10) numbers; 1e-12 relative to |τ| leaves a wide
-    margin (seen: 1e-15)."""
+    O(100) floating-point operations on O(1-10) numbers, but random states include nearly
+    singular B (the damped inverse amplifies round-off by up to ~60); 1e-11 relative to |τ|
+    (seen: 2e-13)."""
     rng = np.random.default_rng(7)
     gains = [(4.0, 4.0), (np.array([[4.0, 1.0, 0.0], [1.0, 5.0, 0.5], [0.0, 0.5, 3.0]]),
                           [1.0, 2.0, 3.0])]
@@ -156,7 +157,7 @@ def test_fast_law_equals_the_literal_equations(model, dynamics, null_space):
                     assert w == pytest.approx(ref["manipulability"], abs=1e-14)
                     assert w == pytest.approx(model.CalcManipulability(q), abs=1e-12)
                     assert lam2 == pytest.approx(ref["damping"], abs=1e-15)
-    assert worst < 1e-12
+    assert worst < 1e-11
 
 
 def test_controller_ports_and_autodiff_conversion(model, dynamics):
@@ -197,8 +198,8 @@ def test_controller_ports_and_autodiff_conversion(model, dynamics):
             xi[i] += sign * h
             c.GetInputPort("plant_state").FixValue(ctx, xi)
             J_fd[:, i] += sign * c.GetOutputPort("tau").Eval(ctx) / (2 * h)
-    # Central differences: truncation ~h² |τ'''| and round-off ~1e-16 |τ| / h ≈ 1e-9.
-    np.testing.assert_allclose(J_ad, J_fd, atol=1e-6 * (1.0 + np.max(np.abs(J_fd))))
+    # Central differences err by h² |τ‴| + 1e-16 |τ| / h, ~1e-8-1e-7 here (seen 7e-8).
+    np.testing.assert_allclose(J_ad, J_fd, atol=1e-7 * (1.0 + np.max(np.abs(J_fd))))
 
 
 # ---- Linearize ---------------------------------------------------------------------------------
@@ -226,6 +227,37 @@ def _MatchEigenvalues(found, expected, tol):
         assert abs(rest[i] - ev) < tol, (ev, rest)
         rest.pop(i)
     return np.array(rest)
+
+
+def test_closed_loop_converts_to_autodiff(model):
+    """diagram.ToAutoDiffXd() (what Linearize does inside): the same derivatives, and their
+    gradient w.r.t. the state equals central differences of the float diagram's."""
+    closed_loop = BuildClosedLoop(model, Circle([0.0, 0.0], 1.0, 20.0), [4.0, 9.0, 16.0],
+                                  [5.0, 5.0, 6.0], null_space="manipulability", log_period=1.0)
+    diagram, plant = closed_loop.diagram, closed_loop.plant
+    x = np.array([0.9, -0.4, 1.45, 0.25, -0.25, 0.2, 0.1, -0.2, 0.3])
+    context = diagram.CreateDefaultContext()
+    context.SetTime(1.3)
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+
+    def F(x):
+        # (Fetching the mutable state each time is what invalidates the cached derivatives.)
+        plant_context.get_mutable_continuous_state_vector().SetFromVector(x)
+        return diagram.EvalTimeDerivatives(context).CopyToVector()
+
+    diagram_ad = diagram.ToAutoDiffXd()
+    context_ad = diagram_ad.CreateDefaultContext()
+    context_ad.SetTime(AutoDiffXd(1.3))
+    plant_ad = diagram_ad.GetSubsystemByName("plant")
+    plant_ad.GetMyMutableContextFromRoot(context_ad).get_mutable_continuous_state_vector(
+    ).SetFromVector(np.array([AutoDiffXd(v, np.eye(9)[i]) for i, v in enumerate(x)]))
+    xdot_ad = diagram_ad.EvalTimeDerivatives(context_ad).CopyToVector()
+    np.testing.assert_allclose([v.value() for v in xdot_ad], F(x), rtol=1e-12, atol=1e-12)
+    J = np.array([v.derivatives() for v in xdot_ad])
+    h = 1e-6
+    J_fd = np.column_stack([(F(x + h * e) - F(x - h * e)) / (2 * h) for e in np.eye(9)])
+    # Central differences err by h² |f‴| + 1e-16 |f| / h, ~1e-8 here (seen 1.2e-8).
+    np.testing.assert_allclose(J, J_fd, atol=1e-7 * (1.0 + np.max(np.abs(J_fd))))
 
 
 def test_linearized_closed_loop_has_the_prescribed_eigenvalues(model):
