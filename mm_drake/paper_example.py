@@ -6,9 +6,10 @@ the duration; the choices below are stated with their reasons (NOTES.md, "Not in
 Desired trajectory: a counter-clockwise circle of radius R = 1.0 m about the origin, period
 T = 20 s, with the end effector's yaw along the direction of travel (``heading="tangent"``).
 
-- Reach: the arm is 0.150 + 0.168 = 0.318 m long, so with the arm ahead of the base the base
-  drives a circle of radius ≈ √(1.0² + 0.318²) ≈ 1.05 m: a smooth unicycle path, no cusps.
-- Speed: the end effector moves at R ω = 2π/20 ≈ 0.31 m/s and the base at about 0.33 m/s,
+- Reach: the arm is 0.150 + 0.168 = 0.318 m long and rides ahead of the base, which drives a
+  slightly larger circle (radius 1.025 m in the simulation; at most √(1.0² + 0.318²) = 1.05 m
+  with the arm straight): a smooth unicycle path, no cusps.
+- Speed: the end effector moves at R ω = 2π/20 ≈ 0.31 m/s and the base at 0.32 m/s,
   about a quarter of the Pioneer 3-DX's published 1.2 m/s top speed; the yaw rate is 0.31 rad/s
   and the centripetal acceleration R ω² ≈ 0.10 m/s² (0.01 g: no slipping on a floor).
 - One period, 20 s, is simulated: long enough to see the error converge (below) and then the
@@ -25,10 +26,9 @@ Gains: K_p = ω_n² I and K_d = 2 ω_n I (critically damped, no overshoot per co
 
 - about 6× the trajectory's own frequency 2π/20 = 0.31 rad/s, so tracking errors from the
   feed-forward's small model mismatches are corrected well inside a lap;
-- slow enough for the actuators: the peak error-correcting acceleration is about
-  ω_n² |r̃(0)| + 2 ω_n |r̃̇(0)| ≈ 1.7 m/s² at t = 0 and decays with time constant 0.5 s, and the
-  largest extra velocity a critically damped error adds, |r̃(0)| ω_n / e ≈ 0.07 m/s, keeps the
-  base far below 1.2 m/s;
+- slow enough for the actuators: the error correction K_p r̃ + K_d r̃̇ it commands is largest at
+  t = 0, (0.40 m/s², 1.59 m/s², 1.74 rad/s²), and decays with time constant 0.5 s; the base
+  speed it adds keeps the base far below 1.2 m/s (0.41 m/s peak, simulated);
 - the error settles (2 %) in about 5.8/ω_n ≈ 2.9 s, a seventh of the simulated 20 s: Figure 2's
   converging error, then a flat line.
 
@@ -39,11 +39,15 @@ between the base (φ̇) and joint 4 (θ̇4), so θ4 turns with the base and reac
 (its linearization about θ4 = 0 is the null-space mode s² + k_null s + k_w a4 / √2, a damped
 1 rad/s oscillation, tested).
 
-Integrator: Drake's error-controlled ``runge_kutta3`` with accuracy 1e-6: the closed loop is
-not stiff (its fastest designed mode is 2 rad/s), so an explicit scheme with error control is
-the cheapest; 1e-6 keeps the integration error a thousand times below the millimetre scale of
-the figures (and the eq. 10 test shows the logged error follows the analytic one to ~1e-7 at
-that accuracy).
+Integrator: Drake's error-controlled ``runge_kutta3`` with accuracy 1e-6. The closed loop is
+not stiff (its fastest designed mode is 2 rad/s), so an explicit scheme is right; among them,
+with the loggers sampling at 100 Hz every step ends at a 10 ms sample at the latest, and there
+RK3's 3 evaluations per step beat RK5's 7 and Bogacki-Shampine's 4 (measured over the 20 s:
+6 639 derivative evaluations against 14 000 and 8 000; without loggers RK5 would need only
+1 610). The accuracy keeps the integration error a thousand times below the millimetre scale of
+the figures: the eq. 10 test shows the logged error following the analytic one to 4e-8 at this
+setting. The base's speed peaks at 0.41 m/s (the initial error's correction), a third of the
+top speed; the largest force is the 17 N push at t = 0.
 """
 
 from __future__ import annotations
