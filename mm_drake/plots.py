@@ -7,7 +7,9 @@
 - ``actuators``: actuator velocities η(t) and forces τ(t);
 - ``constraint_and_manipulability``: the constraint force λ(t) and the manipulability w(t).
 
-Every axis is labelled with its unit (SI).
+Every axis is labelled with its unit (SI). The figures are drawn on matplotlib's Agg canvas
+directly (``matplotlib.figure.Figure`` + ``FigureCanvasAgg``), without pyplot: nothing here
+changes the process's matplotlib backend (a notebook importing this module keeps its own).
 """
 
 from __future__ import annotations
@@ -15,10 +17,8 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
 
 __all__ = [
     "FIGURE_FORMATS",
@@ -53,6 +53,13 @@ def _TauLabel(eta_name):
     return f"τ{match.group(1)}" if match else f"τ {_Label(eta_name)}"
 
 
+def _NewFigure(rows, cols, figsize, **kwargs):
+    """A Figure on an Agg canvas and its axes (``Figure.subplots``), no pyplot involved."""
+    fig = Figure(figsize=figsize)
+    FigureCanvasAgg(fig)
+    return fig, fig.subplots(rows, cols, **kwargs)
+
+
 def _Save(fig, out_dir, stem, formats):
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -61,7 +68,6 @@ def _Save(fig, out_dir, stem, formats):
         path = out_dir / f"{stem}.{fmt}"
         fig.savefig(path, dpi=150 if fmt == "png" else None, bbox_inches="tight")
         paths.append(path)
-    plt.close(fig)
     return paths
 
 
@@ -80,7 +86,7 @@ def PlotPostureError(result, out_dir, stem="posture_error", formats=FIGURE_FORMA
                or n.startswith("roll") or n.startswith("pitch")]
     linear = [i for i in range(len(names)) if i not in angular]
     rows = 2 if angular and linear else 1
-    fig, axes = plt.subplots(rows, 1, sharex=True, figsize=(7.0, 2.6 * rows + 0.6))
+    fig, axes = _NewFigure(rows, 1, (7.0, 2.6 * rows + 0.6), sharex=True)
     axes = list(axes) if rows > 1 else [axes]
     t = result.times
     for ax, indices, unit in zip(axes, [linear, angular] if rows > 1 else [linear or angular],
@@ -98,7 +104,7 @@ def PlotPostureError(result, out_dir, stem="posture_error", formats=FIGURE_FORMA
 
 def PlotPath(result, out_dir, stem="path", formats=FIGURE_FORMATS):
     """The end effector's path (x_E, y_E) against the desired path, with the base's (x, y)."""
-    fig, ax = plt.subplots(figsize=(6.4, 6.0))
+    fig, ax = _NewFigure(1, 1, (6.4, 6.0))
     ax.plot(result.r_d[:, 0], result.r_d[:, 1], "--", color="0.4", label="desired r_d")
     ax.plot(result.r[:, 0], result.r[:, 1], color="C0", label="end effector r")
     ax.plot(result.q[:, 0], result.q[:, 1], color="C3", label="base (x, y)")
@@ -120,7 +126,7 @@ def PlotActuators(result, out_dir, stem="actuators", formats=FIGURE_FORMATS):
     eta_groups = _Split(names, _ETA_UNITS, "rad/s")
     tau_groups = _Split(names, _TAU_UNITS, "N m")
     cols = max(len(eta_groups), len(tau_groups))
-    fig, axes = plt.subplots(2, cols, sharex=True, figsize=(5.0 * cols, 6.0), squeeze=False)
+    fig, axes = _NewFigure(2, cols, (5.0 * cols, 6.0), sharex=True, squeeze=False)
     t = result.times
     for row, (data, groups, what, symbol) in enumerate(
             ((result.eta, eta_groups, "actuator velocity", "η"),
@@ -145,7 +151,7 @@ def PlotConstraintAndManipulability(result, out_dir, stem="constraint_and_manipu
                                     formats=FIGURE_FORMATS, damping_threshold=None):
     """λ(t) [N] (the floor's lateral force on the wheels) and w(t) = √det(B Bᵀ) (for the
     paper's planar-pose task w = √2 a4 |cos θ4|, a length in m)."""
-    fig, (ax1, ax2) = plt.subplots(2, 1, sharex=True, figsize=(7.0, 5.6))
+    fig, (ax1, ax2) = _NewFigure(2, 1, (7.0, 5.6), sharex=True)
     t = result.times
     for i in range(result.lambda_.shape[1]):
         ax1.plot(t, result.lambda_[:, i], label=f"λ{i + 1}" if result.lambda_.shape[1] > 1
