@@ -130,7 +130,7 @@ def BuildClosedLoop(model, trajectory, Kp, Kd, *, plant_dynamics=None, controlle
         controller_dynamics: the controller's own ``ReducedDynamics`` (default: a separate
             instance of the same model as the plant's: a perfect model). Pass one with scaled
             masses (``multibody_dynamics.ScaleMassesAndInertias``) for model-error studies.
-        input_matrix: E for the default dynamics (None: E = S).
+        input_matrix: E for the default dynamics (None: E = S); not with ``plant_dynamics``.
         null_space: the controller's null-space term (``"damping"``, ``"manipulability"``,
             ``"none"``).
         log_period: the loggers' period [s] > 0.
@@ -163,6 +163,11 @@ def BuildClosedLoop(model, trajectory, Kp, Kd, *, plant_dynamics=None, controlle
         )
     if plant_dynamics is None:
         plant_dynamics = MakeDefaultDynamics(model, input_matrix)
+    elif input_matrix is not None:
+        raise ValueError(
+            "input_matrix is only for the default dynamics; a given plant_dynamics has its own "
+            "(build it with ReducedDynamics(model, ..., input_matrix=...))"
+        )
     if controller_dynamics is None:
         controller_dynamics = _CopyDynamics(model, plant_dynamics)
 

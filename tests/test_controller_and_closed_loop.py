@@ -565,3 +565,6 @@ def test_simulate_refuses_bad_settings(model):
         Simulate(closed_loop, 1.0, q0=[1.0, 2.0])
     with pytest.raises(ValueError, match="log_period must be"):
         BuildClosedLoop(model, Constant([1.0, 0.0, 1.5]), 4.0, 4.0, log_period=0.0)
+    with pytest.raises(ValueError, match="input_matrix is only for the default dynamics"):
+        BuildClosedLoop(model, Constant([1.0, 0.0, 1.5]), 4.0, 4.0,
+                        plant_dynamics=MakeDefaultDynamics(model), input_matrix="S")
