@@ -119,7 +119,8 @@ def BuildParser() -> argparse.ArgumentParser:
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--no-figures", action="store_true", help="write only the logs and summary")
 
-    p = sub.add_parser("diagram", help="write the closed-loop system diagram (.dot, .svg)")
+    p = sub.add_parser("diagram", help="write the closed-loop system diagram (.dot, .svg) and "
+                                       "the robot's kinematic sketch (Figure 1)")
     p.add_argument("--out", default="diagrams", help="output folder (default: %(default)s)")
     p.add_argument("--name", default="closed_loop", help="file stem (default: %(default)s)")
 
@@ -275,7 +276,17 @@ def _CmdDiagram(args) -> int:
         print(f"wrote {files.svg_path}")
     else:
         print(f"no SVG: {files.svg_skipped_reason}")
+    from mm_drake.visualization import SaveKinematicSketch
+
+    for suffix in (".svg", ".png"):
+        path = SaveKinematicSketch(closed_loop.model, SKETCH_Q, out / f"robot_sketch{suffix}")
+        print(f"wrote {path}")
     return 0
+
+
+#: The configuration drawn in diagrams/robot_sketch.* (the paper's Figure 1 is a sketch of
+#: the chain; any q shows its frames): base at (0.3, 0.2) turned 0.5 rad, arm bent.
+SKETCH_Q = (0.3, 0.2, 0.5, 0.6, -0.9)
 
 
 def _CmdAnimate(args) -> int:
