@@ -35,10 +35,13 @@ points left, so λ < 0.
 Scalar types. A ``ReducedDynamics`` is built on a float, AutoDiffXd or symbolic
 ``MultibodyDynamics``; every method takes and returns numpy arrays of that scalar type (a
 non-float object also takes floats). For floats, the hot paths (:meth:`ReducedDynamics.CalcMandm`,
-the plant's derivatives, :meth:`ReducedDynamics.CalcInverseDynamicsTorque`) run straight-line code
-compiled from the symbolic model (``mm_drake.codegen``): S, Ṡη, M = Sᵀ D S, Sᵀb and an unrolled
-LDLᵀ solve, around the Drake calls. The other scalar types use the model's generic methods on
-object arrays and ``pydrake.math.inv`` for the small linear solves.
+the plant's derivatives, :meth:`ReducedDynamics.CalcInverseDynamicsTorque`, the constraint force)
+run straight-line code compiled from the symbolic model (``mm_drake.codegen``): S, Ṡη,
+M = Sᵀ D S, Sᵀb and an unrolled LDLᵀ solve, around the Drake calls. The ``...Unchecked`` methods
+take and return lists/tuples of floats and run ONE generated function each, the compiled stages
+and the Drake calls inlined in it (``_CompiledTerms.FusedSources``): the simulation's per-
+evaluation entry points. The other scalar types use the model's generic methods on object arrays
+and ``pydrake.math.inv`` for the small linear solves.
 
 Units are SI: m, rad, kg, s, N, N m.
 """
@@ -46,13 +49,14 @@ Units are SI: m, rad, kg, s, N, N m.
 from __future__ import annotations
 
 import math
+import re
 import weakref
 from types import SimpleNamespace
 
 import numpy as np
 import pydrake.math as drake_math
 from pydrake.autodiffutils import AutoDiffXd
-from pydrake.symbolic import Expression, Variable
+from pydrake.symbolic import Expression, ExpressionKind, Variable
 
 from mm_drake._scalar import AsVector, ScalarKind
 from mm_drake.codegen import CompileExpressions
@@ -144,6 +148,12 @@ class ReducedDynamics:
             self._kin = self._compiled.kin
             self._rhs = self._compiled.rhs
             self._solve = self._compiled.solve
+            fused = self._compiled.Bind(self._plant, self._context, self._forces)
+            self._fused_state_derivative = fused.get("state_derivative")
+            self._fused_constraint_force = fused.get("constraint_force")
+            # Eq. 9 by the compiled (SᵀS)⁻¹ only for E = S (SᵀE is then symmetric positive
+            # definite); any other E takes the generic solve with its singularity check.
+            self._fused_torque = fused["inverse_dynamics_torque"] if self._E_mode == "S" else None
 
     # ---- description -------------------------------------------------------------------
     @property
@@ -354,7 +364,18 @@ class ReducedDynamics:
 
     def CalcStateDerivativeUnchecked(self, q: list, eta: list, tau: list) -> tuple:
         """(q̇, η̇) of eq. 8 as one tuple of n + m floats, for the float hot path: q, eta and
-        tau are LISTS of floats of the right sizes (nothing is checked; NaN propagates)."""
+        tau are LISTS of floats of the right sizes (nothing is checked; NaN propagates). One
+        generated function (``_CompiledTerms.FusedSources``) when E has a symbolic form.
+
+        Raises:
+            NotPositiveDefiniteError: M(q) is not (numerically) positive definite.
+        """
+        fused = self._fused_state_derivative
+        if fused is not None:
+            try:
+                return fused(q, eta, tau)
+            except NotPositiveDefiniteError as e:
+                raise NotPositiveDefiniteError(f"{e} at q = {list(q)}") from None
         x_qv, sde = self._kin(q, eta)
         plant = self._plant
         context = self._context
@@ -419,23 +440,7 @@ class ReducedDynamics:
             ql = self._FloatVector(q, self._n, "q").tolist()
             el = self._FloatVector(eta, self._m, "eta").tolist()
             al = self._FloatVector(a, self._m, "a").tolist()
-            c = self._compiled
-            x_qv, vdot = c.accel_kin(ql, el, al)
-            plant, context = self._plant, self._context
-            plant.SetPositionsAndVelocities(context, np.array(x_qv))
-            b = plant.CalcInverseDynamics(context, np.array(vdot), self._forces).tolist()
-            if self._E_mode == "S":
-                StS_upper, Stb = c.sts_upper(ql, b)
-                try:
-                    return np.array(self._solve(StS_upper, Stb))
-                except NotPositiveDefiniteError:
-                    self._RaiseSingularStE(np.array(ql), None)
-            S = np.array(c.s(ql)[0]).reshape(self._n, self._m)
-            StE = S.T.dot(self._E(np.array(ql)))
-            Stb = S.T.dot(b)
-            if np.linalg.cond(StE) * _RCOND_MIN > 1.0:
-                self._RaiseSingularStE(np.array(ql), StE)
-            return np.linalg.solve(StE, Stb)
+            return np.array(self.CalcInverseDynamicsTorqueUnchecked(ql, el, al))
         q = self._Vector(q, self._n, "q")
         eta = self._Vector(eta, self._m, "eta")
         a = self._Vector(a, self._m, "a")
@@ -452,6 +457,34 @@ class ReducedDynamics:
             if np.linalg.cond(values) * _RCOND_MIN > 1.0:
                 self._RaiseSingularStE(q, values)
         return drake_math.inv(_Promote(StE, self._kind)).dot(S.T.dot(b))
+
+    def CalcInverseDynamicsTorqueUnchecked(self, q: list, eta: list, a: list) -> tuple:
+        """τ of eq. 9 (as :meth:`CalcInverseDynamicsTorque`) as a tuple of m floats, for the
+        controller's hot path: q, eta and a are LISTS of floats of the right sizes (nothing is
+        checked; NaN propagates). For E = S, one generated function: the compiled (q, q̇) and
+        v̇ = Ṡη + S a, ONE ``CalcInverseDynamics`` call (b = D v̇ + C q̇ + g) and the compiled
+        (SᵀS)⁻¹ Sᵀ b (entry by entry where SᵀS is structurally diagonal, as for a differential
+        drive; else an unrolled LDLᵀ solve); for any other E, a generic solve.
+
+        Raises:
+            ValueError: Sᵀ E is singular at q.
+        """
+        fused = self._fused_torque
+        if fused is not None:
+            try:
+                return fused(q, eta, a)
+            except (NotPositiveDefiniteError, ZeroDivisionError):
+                self._RaiseSingularStE(np.array(q), None)
+        c = self._compiled
+        x_qv, vdot = c.accel_kin(q, eta, a)
+        plant, context = self._plant, self._context
+        plant.SetPositionsAndVelocities(context, np.array(x_qv))
+        b = plant.CalcInverseDynamics(context, np.array(vdot), self._forces)
+        S = np.array(c.s(q)[0]).reshape(self._n, self._m)
+        StE = S.T.dot(self._E(np.array(q)))
+        if np.linalg.cond(StE) * _RCOND_MIN > 1.0:
+            self._RaiseSingularStE(np.array(q), StE)
+        return tuple(np.linalg.solve(StE, S.T.dot(b)).tolist())
 
     def _RaiseSingularStE(self, q, StE):
         detail = "" if StE is None else f" (Sᵀ E = {np.round(StE, 6).tolist()})"
@@ -515,31 +548,56 @@ class ReducedDynamics:
     def CalcConstraintForce(self, q, eta, tau) -> np.ndarray:
         """λ (k,) of eq. 7 along the reduced dynamics: with q̈ = S η̇ + Ṡ η from eq. 8, the
         residual D q̈ + C q̇ + g − E τ lies in the range of A, and λ = (AᵀA)⁻¹ Aᵀ (that
-        residual) (one CalcInverseDynamics call with known_vdot = q̈). Equal to the KKT λ of
+        residual) (one CalcInverseDynamics call with known_vdot = q̈; for floats, see
+        :meth:`CalcConstraintForceUnchecked`). Equal to the KKT λ of
         :meth:`CalcConstrainedDynamics` at q̇ = S η (tested)."""
         q = self._Vector(q, self._n, "q")
         eta = self._Vector(eta, self._m, "eta")
         tau = self._Vector(tau, self._m, "tau")
-        if self._k == 0:
-            return np.zeros(0) if self._kind == ScalarKind.FLOAT else np.empty(0, dtype=object)
-        model = self._model
         if self._kind == ScalarKind.FLOAT:
-            etadot = self.CalcEtaDot(q, eta, tau)
-            S = model.CalcS(q)
-            qdot = S.dot(eta)
-            qddot = S.dot(etadot) + model.CalcSdot(q, eta).dot(eta)
-            A = model.CalcA(q)
-        else:
-            etadot, S, qdot = self._GenericEtaDot(q, eta, tau)
-            qddot = _Promote(S.dot(etadot) + model.CalcSdot(q, eta).dot(eta), self._kind)
-            A = _Promote(model.CalcA(q).reshape(self._n, self._k), self._kind)
+            return np.array(self.CalcConstraintForceUnchecked(q.tolist(), eta.tolist(),
+                                                              tau.tolist()), dtype=float)
+        if self._k == 0:
+            return np.empty(0, dtype=object)
+        model = self._model
+        etadot, S, qdot = self._GenericEtaDot(q, eta, tau)
+        qddot = _Promote(S.dot(etadot) + model.CalcSdot(q, eta).dot(eta), self._kind)
+        A = _Promote(model.CalcA(q).reshape(self._n, self._k), self._kind)
         self._plant.SetPositionsAndVelocities(self._context, np.concatenate([q, qdot]))
         residual = (self._plant.CalcInverseDynamics(self._context, qddot, self._forces)
                     - self._E(q).dot(tau))
         AtA = A.T.dot(A)
-        if self._kind == ScalarKind.FLOAT:
-            return np.linalg.solve(AtA, A.T.dot(residual))
         return drake_math.inv(_Promote(AtA, self._kind)).dot(A.T.dot(residual))
+
+    def CalcConstraintForceUnchecked(self, q: list, eta: list, tau: list) -> tuple:
+        """λ of eq. 7 (as :meth:`CalcConstraintForce`) as a tuple of k floats, for logging at
+        every sample: q, eta and tau are LISTS of floats (nothing is checked). When E has a
+        symbolic form, one generated function: the state derivative's Drake calls and η̇, then
+        the residual D S η̇ + b − E τ (b = D Ṡη + C q̇ + g, so no second Drake call) and
+        λ = (AᵀA)⁻¹ Aᵀ (residual) compiled.
+
+        Raises:
+            NotPositiveDefiniteError: M(q) or AᵀA is not (numerically) positive definite.
+        """
+        if self._k == 0:
+            return ()
+        fused = self._fused_constraint_force
+        if fused is not None:
+            try:
+                return fused(q, eta, tau)
+            except NotPositiveDefiniteError as e:
+                raise NotPositiveDefiniteError(f"{e} at q = {list(q)}") from None
+        q, eta, tau = np.array(q), np.array(eta), np.array(tau)
+        model = self._model
+        etadot = np.array(self.CalcStateDerivativeUnchecked(
+            q.tolist(), eta.tolist(), tau.tolist())[self._n:])
+        S = model.CalcS(q)
+        qddot = S.dot(etadot) + model.CalcSdot(q, eta).dot(eta)
+        A = model.CalcA(q).reshape(self._n, self._k)
+        self._plant.SetPositionsAndVelocities(self._context, np.concatenate([q, S.dot(eta)]))
+        residual = (self._plant.CalcInverseDynamics(self._context, qddot, self._forces)
+                    - self._E(q).dot(tau))
+        return tuple(np.linalg.solve(A.T.dot(A), A.T.dot(residual)).tolist())
 
     def CalcConstraintVelocityRate(self, q, qdot) -> np.ndarray:
         """Ȧ(q, q̇)ᵀ q̇ (k,), the term of the KKT system's second row (closed form, compiled for
@@ -591,6 +649,13 @@ def _AsExpressions(values):
     return [v if isinstance(v, Expression) else Expression(v) for v in values]
 
 
+def _IsZero(e) -> bool:
+    """True if the expression (or number) is the constant 0 (structurally, not by identity)."""
+    if not isinstance(e, Expression):
+        return float(e) == 0.0
+    return e.get_kind() == ExpressionKind.Constant and e.Evaluate() == 0.0
+
+
 def _SymbolicConstraintTerms(model):
     """(Ȧᵀ q̇, A row-major) as symbolic expressions of q and q̇, and the q̇ variables."""
     n, k = model.num_positions(), model.num_constraints()
@@ -630,31 +695,61 @@ def _NoConstraint(q, qdot):
     return (), ()
 
 
+def _LdltLines(size: int, M_name: str, r_name: str, x_name: str, prefix: str = "",
+               what: str = "the reduced inertia matrix M = Sᵀ D S") -> list:
+    """Lines (indented for a function body) that solve M x = r for a symmetric positive
+    definite M given by its upper triangle row by row (the sequence ``M_name``), by an unrolled
+    LDLᵀ factorization (no loops, no square roots), and assign the tuple x to ``x_name``. Every
+    local is prefixed with ``prefix`` (so that several solves can share one function). A pivot
+    <= _PIVOT_RTOL * its diagonal entry raises ``_Error`` (NotPositiveDefiniteError) naming
+    ``what``."""
+    def v(name):
+        return prefix + name
+
+    upper = [v(f"a{i}_{j}") for i in range(size) for j in range(i, size)]
+    lines = [f"    {', '.join(upper)}, = {M_name}",
+             f"    {', '.join(v(f'r{i}') for i in range(size))}, = {r_name}"]
+    for j in range(size):
+        lines.append(f"    {v(f'd{j}')} = {v(f'a{j}_{j}')}" + "".join(
+            f" - {v(f'l{j}_{k}')} * {v(f'l{j}_{k}')} * {v(f'd{k}')}" for k in range(j)))
+        lines.append(f"    if not {v(f'd{j}')} > {_PIVOT_RTOL!r} * {v(f'a{j}_{j}')}:")
+        lines.append(f"        raise _Error('{what} is not positive definite: LDLᵀ pivot {j} "
+                     f"is ' + repr({v(f'd{j}')}))")
+        lines.append(f"    {v(f'i{j}')} = 1.0 / {v(f'd{j}')}")
+        for i in range(j + 1, size):
+            lines.append(f"    {v(f'l{i}_{j}')} = ({v(f'a{j}_{i}')}" + "".join(
+                f" - {v(f'l{i}_{k}')} * {v(f'l{j}_{k}')} * {v(f'd{k}')}" for k in range(j))
+                + f") * {v(f'i{j}')}")
+    for i in range(size):
+        lines.append(f"    {v(f'y{i}')} = {v(f'r{i}')}" + "".join(
+            f" - {v(f'l{i}_{k}')} * {v(f'y{k}')}" for k in range(i)))
+    for i in reversed(range(size)):
+        lines.append(f"    {v(f'x{i}')} = {v(f'y{i}')} * {v(f'i{i}')}" + "".join(
+            f" - {v(f'l{k}_{i}')} * {v(f'x{k}')}" for k in range(i + 1, size)))
+    lines.append(f"    {x_name} = ({', '.join(v(f'x{i}') for i in range(size))},)")
+    return lines
+
+
 def _LdltSolveSource(size: int, name: str = "ldlt_solve") -> str:
     """Python source of ``name(M_upper, r)``: x with M x = r for a symmetric positive definite
     M given by its upper triangle row by row, by an unrolled LDLᵀ factorization (no loops, no
     square roots). Raises NotPositiveDefiniteError for a pivot <= _PIVOT_RTOL * its diagonal."""
-    upper = [f"a{i}_{j}" for i in range(size) for j in range(i, size)]
-    lines = [f"def {name}(M_upper, r):",
-             f"    {', '.join(upper)}, = M_upper",
-             f"    {', '.join(f'r{i}' for i in range(size))}, = r"]
-    for j in range(size):
-        lines.append(f"    d{j} = a{j}_{j}" + "".join(
-            f" - l{j}_{k} * l{j}_{k} * d{k}" for k in range(j)))
-        lines.append(f"    if not d{j} > {_PIVOT_RTOL!r} * a{j}_{j}:")
-        lines.append(f"        raise _Error('the reduced inertia matrix M = Sᵀ D S is not "
-                     f"positive definite: LDLᵀ pivot {j} is ' + repr(d{j}))")
-        lines.append(f"    i{j} = 1.0 / d{j}")
-        for i in range(j + 1, size):
-            lines.append(f"    l{i}_{j} = (a{j}_{i}" + "".join(
-                f" - l{i}_{k} * l{j}_{k} * d{k}" for k in range(j)) + f") * i{j}")
-    for i in range(size):
-        lines.append(f"    y{i} = r{i}" + "".join(f" - l{i}_{k} * y{k}" for k in range(i)))
-    for i in reversed(range(size)):
-        lines.append(f"    x{i} = y{i} * i{i}" + "".join(
-            f" - l{k}_{i} * x{k}" for k in range(i + 1, size)))
-    lines.append(f"    return ({', '.join(f'x{i}' for i in range(size))},)")
-    return "\n".join(lines)
+    return "\n".join([f"def {name}(M_upper, r):", *_LdltLines(size, "M_upper", "r", "_x"),
+                      "    return _x"])
+
+
+def _InlinedLines(source: str, prefix: str, result: str) -> list:
+    """The body of a function made by ``CompileExpressions``, to be pasted into another
+    function: its temporaries ``t<k>`` renamed ``<prefix><k>`` and its return value assigned to
+    ``result``. (Its first lines unpack its arguments, so the host function must have locals
+    of the same names.)"""
+    lines = []
+    for line in source.splitlines()[1:]:
+        line = re.sub(r"\bt(\d+)\b", prefix + r"\1", line)
+        if line.startswith("    return "):
+            line = f"    {result} = " + line[len("    return "):]
+        lines.append(line)
+    return lines
 
 
 class _CompiledTerms:
@@ -705,21 +800,49 @@ class _CompiledTerms:
         M_upper = [M[i, j] for i in range(m) for j in range(i, m)]
         D_inputs = {f"D{i}": D_vars[i] for i in range(n)}
 
-        def Compile(inputs, outputs, name):
-            return CompileExpressions(inputs, [_AsExpressions(o) for o in outputs], name=name)[0]
+        self._n, self._m, self._k = n, m, model.num_constraints()
+        self.sources = {}  # name -> the Python source of each compiled stage
 
-        self.kin, _ = CompileExpressions(
-            {"q": q_vars, "eta": eta_vars},
-            [_AsExpressions(list(q) + list(qdot)), _AsExpressions(Sd_eta)], name="kin")
+        def Compile(inputs, outputs, name):
+            fn, self.sources[name] = CompileExpressions(
+                inputs, [_AsExpressions(o) for o in outputs], name=name)
+            return fn
+
+        self.kin = Compile({"q": q_vars, "eta": eta_vars}, [list(q) + list(qdot), Sd_eta],
+                           "kin")
         self.mandm = Compile({"q": q_vars, **D_inputs, "b": b_vars}, [list(M.ravel()), Stb],
                              "mandm")
         self.mandm_upper = Compile({"q": q_vars, **D_inputs, "b": b_vars}, [M_upper, Stb],
                                    "mandm_upper")
         self.rhs = None
+        self.tau_diagonal = None
         if E_symbolic is not None:
-            StE_tau = St.dot(np.asarray(E_symbolic, dtype=object).dot(tau))
+            E_sym = np.array(_AsExpressions(np.asarray(E_symbolic, dtype=object).ravel()),
+                             dtype=object).reshape(n, m)
+            StE_tau = St.dot(E_sym.dot(tau))
             self.rhs = Compile({"q": q_vars, **D_inputs, "b": b_vars, "tau": tau_vars},
                                [M_upper, StE_tau - Stb], "rhs")
+            StE = St.dot(E_sym)
+            if all(_IsZero(StE[i, j]) for i in range(m) for j in range(m) if i != j):
+                # Eq. 9's (SᵀE)⁻¹ Sᵀ b entry by entry (for E = S on a differential drive,
+                # SᵀS = diag(cos²φ + sin²φ, 1, ...)).
+                self.tau_diagonal = Compile({"q": q_vars, "b": b_vars},
+                                            [[Stb[i] / StE[i, i] for i in range(m)]],
+                                            "tau_diagonal")
+            if self._k > 0:
+                # λ = (AᵀA)⁻¹ Aᵀ (D q̈ + C q̇ + g − E τ) with D q̈ = D S η̇ + D Ṡη, so that with
+                # b = D Ṡη + C q̇ + g the residual is D S η̇ + b − E τ (no second Drake call).
+                k = self._k
+                etadot_vars = [Variable(f"etadot{i}_") for i in range(m)]
+                etadot = np.array([Expression(v) for v in etadot_vars], dtype=object)
+                A = np.array(_AsExpressions(model.CalcA(q).ravel()), dtype=object).reshape(n, k)
+                residual = D_sym.dot(S.dot(etadot)) + b - E_sym.dot(tau)
+                AtA = A.T.dot(A)
+                self.constraint_force_terms = Compile(
+                    {"q": q_vars, **D_inputs, "b": b_vars, "etadot": etadot_vars,
+                     "tau": tau_vars},
+                    [A.T.dot(residual), [AtA[i, j] for i in range(k) for j in range(i, k)]],
+                    "constraint_force_terms")
         self.accel_kin = Compile({"q": q_vars, "eta": eta_vars, "a": a_vars},
                                  [list(q) + list(qdot), Sd_eta + S.dot(a)], "accel_kin")
         StS = St.dot(S)
@@ -737,3 +860,67 @@ class _CompiledTerms:
         exec(compile(_LdltSolveSource(m), "<mm_drake.dynamics ldlt_solve>", "exec"),  # noqa: S102
              scope)
         self.solve = scope["ldlt_solve"]
+
+    def FusedSources(self) -> dict:
+        """Python sources of the float hot paths as ONE function each, with the Drake calls
+        inlined between the compiled stages (one frame per call, the trigonometry of each stage
+        shared, no intermediate functions): ``state_derivative(q, eta, tau)`` (eq. 8),
+        ``inverse_dynamics_torque(q, eta, a)`` (eq. 9, E = S only) and
+        ``constraint_force(q, eta, tau)`` (λ); each absent where its stages are. They use the
+        globals ``_set``, ``_mass_matrix``, ``_inverse_dynamics`` (a MultibodyPlant's bound
+        methods), ``_context``, ``_forces``, ``_array`` (numpy.array), ``_m`` (math) and
+        ``_Error`` (NotPositiveDefiniteError); see :meth:`Bind`."""
+        n, m, k = self._n, self._m, self._k
+        src = self.sources
+        rows = ", ".join(f"D{i}" for i in range(n))
+        kin = [*_InlinedLines(src["kin"], "_k", "_kin"),
+               "    _qv, _sde = _kin",
+               "    _set(_context, _array(_qv))",
+               f"    {rows}, = _mass_matrix(_context).tolist()",
+               "    b = _inverse_dynamics(_context, _array(_sde), _forces).tolist()"]
+        out = {}
+        if self.rhs is not None:
+            etadot = [*_InlinedLines(src["rhs"], "_r", "_rhs"),
+                      "    _Mu, _rv = _rhs",
+                      *_LdltLines(m, "_Mu", "_rv", "etadot", prefix="_e")]
+            out["state_derivative"] = "\n".join([
+                "def state_derivative(q, eta, tau):", *kin, *etadot,
+                f"    return _qv[{n}:] + etadot"])
+            if "constraint_force_terms" in src:
+                out["constraint_force"] = "\n".join([
+                    "def constraint_force(q, eta, tau):", *kin, *etadot,
+                    *_InlinedLines(src["constraint_force_terms"], "_c", "_lam"),
+                    "    _Ar, _AtA = _lam",
+                    *_LdltLines(k, "_AtA", "_Ar", "_lambda", prefix="_a",
+                                what="AᵀA (the constraint directions A(q))"),
+                    "    return _lambda"])
+        accel = [*_InlinedLines(src["accel_kin"], "_k", "_acc"),
+                 "    _qv, _vd = _acc",
+                 "    _set(_context, _array(_qv))",
+                 "    b = _inverse_dynamics(_context, _array(_vd), _forces).tolist()"]
+        if self.tau_diagonal is not None:
+            out["inverse_dynamics_torque"] = "\n".join([
+                "def inverse_dynamics_torque(q, eta, a):", *accel,
+                *_InlinedLines(src["tau_diagonal"], "_t", "_tau"),
+                "    return _tau[0]"])
+        else:
+            out["inverse_dynamics_torque"] = "\n".join([
+                "def inverse_dynamics_torque(q, eta, a):", *accel,
+                *_InlinedLines(src["sts_upper"], "_t", "_sts"),
+                "    _G, _Stb = _sts",
+                *_LdltLines(m, "_G", "_Stb", "_tau", prefix="_s", what="SᵀS"),
+                "    return _tau"])
+        return out
+
+    def Bind(self, plant, context, forces) -> dict:
+        """The functions of :meth:`FusedSources` on this plant, context and (zero) applied
+        forces: name -> function of lists of floats returning a tuple of floats."""
+        scope = {"_m": math, "_array": np.array, "_Error": NotPositiveDefiniteError,
+                 "_set": plant.SetPositionsAndVelocities, "_mass_matrix": plant.CalcMassMatrix,
+                 "_inverse_dynamics": plant.CalcInverseDynamics, "_context": context,
+                 "_forces": forces}
+        functions = {}
+        for name, source in self.FusedSources().items():
+            exec(compile(source, f"<mm_drake.dynamics {name}>", "exec"), scope)  # noqa: S102
+            functions[name] = scope[name]
+        return functions

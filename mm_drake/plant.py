@@ -22,7 +22,7 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 
 from mm_drake._scalar import AsVector, ScalarKind
 from mm_drake.codegen import CompileExpressions
-from mm_drake.dynamics import ReducedDynamics, _Promote
+from mm_drake.dynamics import ReducedDynamics, _AsExpressions, _Promote
 from mm_drake.model import MobileManipulatorModel
 from mm_drake.multibody import LoadMobileManipulatorPlant, MultibodyDynamics
 
@@ -73,15 +73,21 @@ def _ConvertDynamics(dynamics: ReducedDynamics, T) -> ReducedDynamics:
 
 def _CompileTaskOutputs(model):
     """f(q, eta) -> (r, ṙ = B η) compiled from the symbolic model, or None if the task posture
-    has no closed form the compiler handles."""
+    has no closed form the compiler handles (e.g. a kind of expression ``CompileExpressions``
+    does not know: then the outputs use the model's generic methods)."""
     q_vars, eta_vars = model.SymbolicVariables()
     q = np.array([Expression(v) for v in q_vars], dtype=object)
     eta = np.array([Expression(v) for v in eta_vars], dtype=object)
     try:
-        r = [Expression(v) for v in model.CalcPosture(q)]
-        rdot = [Expression(v) for v in model.CalcPostureVelocity(q, eta)]
+        # numpy's object-array products check the floating-point flags, which Drake's
+        # Expression arithmetic may leave set: its warnings are meaningless here.
+        with np.errstate(all="ignore"):
+            r = _AsExpressions(model.CalcPosture(q))
+            rdot = _AsExpressions(model.CalcPostureVelocity(q, eta))
         return CompileExpressions({"q": q_vars, "eta": eta_vars}, [r, rdot], name="task")[0]
-    except Exception:  # noqa: BLE001 - any failure: use the model's generic methods
+    except (RuntimeError, TypeError, ValueError):
+        # A posture without a symbolic form (e.g. a branch on a value) or with an expression
+        # kind the compiler does not handle.
         return None
 
 
@@ -266,7 +272,10 @@ def MobileManipulatorPlant_(T):
         # ---- dynamics (eq. 8) ----------------------------------------------------------
         def DoCalcTimeDerivatives(self, context, derivatives):
             if T is float:
-                # The float hot path: ~2 µs of reads, checks and writes around the dynamics.
+                # The float hot path: two reads, one check and one write around the dynamics.
+                # The state is read from the context, not through the (cached) "state" port:
+                # Drake's FSAL integrators (runge_kutta5, bogacki_shampine3) evaluate the first
+                # derivative after a rejected step with that port's value out of date.
                 x = context.get_continuous_state_vector().CopyToVector().tolist()
                 tau = self._tau_port.Eval(context).tolist()
                 # One sum finds any NaN or inf (inf + -inf is NaN); the exact check names them.
@@ -274,8 +283,7 @@ def MobileManipulatorPlant_(T):
                     self._CheckFinite(context, x, "state x = [q; eta]", RuntimeError)
                     self._CheckFinite(context, tau, "input tau", ValueError)
                 n = self._n
-                derivatives.get_mutable_vector().SetFromVector(
-                    np.array(self._derivatives_fn(x[:n], x[n:], tau)))
+                derivatives.SetFromVector(self._derivatives_fn(x[:n], x[n:], tau))
                 return
             x = self._ReadState(context)
             tau = self._ReadTau(context)
@@ -322,6 +330,11 @@ def MobileManipulatorPlant_(T):
             x = self._ReadState(context)
             tau = self._ReadTau(context)
             n = self._n
+            if T is float:
+                xl = x.tolist()
+                output.SetFromVector(np.array(self._dynamics.CalcConstraintForceUnchecked(
+                    xl[:n], xl[n:], tau.tolist()), dtype=float))
+                return
             lam = self._dynamics.CalcConstraintForce(x[:n], x[n:], tau)
             output.SetFromVector(_Promote(lam, self._kind))
 

@@ -549,6 +549,48 @@ def test_other_input_matrices(model, multibody, dynamics):
     assert ReducedDynamics(model, multibody, "S").input_matrix == INPUT_MATRIX_S
 
 
+def test_unchecked_hot_paths_equal_the_explicit_equations(model, multibody):
+    """The list-based entry points the simulation calls every evaluation (one generated
+    function each for E = S; generic fallbacks for other E) against eq. 8 (M⁻¹ (Sᵀ E τ − m)
+    from CalcMandm's explicit products), eq. 9 ((Sᵀ E)⁻¹ (m + M a)) and the KKT λ of eq. 7,
+    for E = S, a constant E and a float-only callable E (no symbolic form, so no fused
+    function at all)."""
+    rng = np.random.default_rng(18)
+    E_const = np.vstack([np.eye(M_ACT), np.zeros((1, M_ACT))]) + 0.3 * rng.uniform(
+        -1.0, 1.0, (N, M_ACT))
+
+    def E_float_only(q):
+        E = np.array(model.CalcS(np.asarray(q, dtype=float)))
+        E[:, 0] *= 2.0 + math.cos(float(q[3]))
+        return E
+
+    fused = {}
+    for name, E_spec in (("S", "S"), ("constant", E_const), ("float only", E_float_only)):
+        rd = ReducedDynamics(model, multibody, E_spec)
+        fused[name] = tuple(f is not None for f in (
+            rd._fused_state_derivative, rd._fused_torque, rd._fused_constraint_force))
+        for _ in range(20):
+            q, eta, tau = _RandomState(rng)
+            a = rng.uniform(-3.0, 3.0, M_ACT)
+            args = (q.tolist(), eta.tolist())
+            xdot = rd.CalcStateDerivativeUnchecked(*args, tau.tolist())
+            assert isinstance(xdot, tuple) and len(xdot) == N + M_ACT
+            S = model.CalcS(q)
+            E = E_spec(q) if callable(E_spec) else (S if isinstance(E_spec, str) else E_spec)
+            M, m = rd.CalcMandm(q, eta)
+            _Close(xdot[:N], S @ eta, rtol=1e-15)
+            _Close(xdot[N:], np.linalg.solve(M, S.T @ E @ tau - m))
+            tau_a = rd.CalcInverseDynamicsTorqueUnchecked(*args, a.tolist())
+            _Close(tau_a, np.linalg.solve(S.T @ E, m + M @ a))
+            _Close(rd.CalcInverseDynamicsTorque(q, eta, a), tau_a, rtol=0.0)
+            lam = rd.CalcConstraintForceUnchecked(*args, tau.tolist())
+            _Close(lam, rd.CalcConstrainedDynamics(q, S @ eta, tau)[1])
+            _Close(rd.CalcConstraintForce(q, eta, tau), lam, rtol=0.0)
+    # Fused: (state derivative, eq. 9, λ). Eq. 9's compiled (SᵀS)⁻¹ is for E = S only.
+    assert fused == {"S": (True, True, True), "constant": (True, False, True),
+                     "float only": (False, False, False)}
+
+
 def test_scaled_masses(model):
     """D is linear in the masses and inertias: scaling them all by f scales D, M, m and the
     inverse-dynamics τ by f, and leaves η̇ under f τ unchanged."""
@@ -609,6 +651,22 @@ def test_plant_outputs(model, plant):
     _Close(out["rdot"], model.CalcB(q) @ eta, rtol=1e-14)
     xdot = _Derivatives(plant, context)
     _Close(xdot[:N], model.CalcQdot(q, eta), rtol=1e-15)
+
+
+def test_logged_outputs_take_the_compiled_float_paths(model, plant):
+    """r and ṙ (logged at 100 Hz by the figures) run the task posture compiled from the
+    symbolic model, not the generic methods; a regression test for a compilation that failed
+    silently (Expression(Expression) is a TypeError in pydrake) and cost ~100 µs per sample.
+    λ's output equals the KKT λ of eq. 7."""
+    assert plant._task_fn is not None
+    rng = np.random.default_rng(19)
+    for _ in range(10):
+        q, eta, tau = _RandomState(rng)
+        context = _PlantContext(plant, q, eta, tau)
+        _Close(plant.GetOutputPort("r").Eval(context), model.CalcPosture(q), rtol=1e-15)
+        _Close(plant.GetOutputPort("rdot").Eval(context), model.CalcB(q) @ eta, rtol=1e-14)
+        _Close(plant.GetOutputPort("lambda").Eval(context),
+               plant.dynamics.CalcConstrainedDynamics(q, model.CalcQdot(q, eta), tau)[1])
 
 
 def test_closed_loop_through_state_outputs_builds(model, plant):
