@@ -54,14 +54,14 @@ paper's robot, the self-motion "turn the base one way, joint 4 the other"). ``a_
 Hot path. With float scalars the "tau" output runs (1) eq. 11 as straight-line Python
 generated for the controller's sizes, gains and null-space mode (:func:`_GenerateFloatLaw`:
 no loops, closed-form 3 × 3 adjugate solve, the model's compiled task kinematics), then
-(2) eq. 9 as ONE ``MultibodyPlant.CalcInverseDynamics`` call on the controller's own plant
-context (:class:`_InverseDynamicsByRnea`: (SᵀS)⁻¹ Sᵀ (D (Ṡη + S a) + C q̇ + g) = (SᵀS)⁻¹
-(m + M a), no mass matrix), all on plain floats: small numpy calls cost more than the
-arithmetic they do (``shared/DRAKE-NOTES.md``). Measured: about 20 µs per output evaluation
-(of which ~4 µs reading the four ports and ~6.5 µs the inverse dynamics). :meth:`CalcControl`
-is the same law written as the paper prints it (M, m from ``CalcMandm``, generic solves); the
-tests hold the hot path to it, and it is what the ``AutoDiffXd`` controller runs (for
-``ToAutoDiffXd()``, e.g. Drake's ``Linearize``).
+(2) eq. 9 by the controller's own ``ReducedDynamics.CalcInverseDynamicsTorqueUnchecked``: ONE
+``MultibodyPlant.CalcInverseDynamics`` call on its plant context ((SᵀS)⁻¹ Sᵀ (D (Ṡη + S a) +
+C q̇ + g) = (SᵀS)⁻¹ (m + M a), no mass matrix), all on plain floats: small numpy calls cost more
+than the arithmetic they do (``shared/DRAKE-NOTES.md``). Measured inside the paper example's
+simulation: ~5 µs for (1) and ~7 µs for (2) per evaluation, plus ~2 µs reading the
+ports. :meth:`CalcControl` is the same law written as the paper prints it (M, m from
+``CalcMandm``, generic solves); the tests hold the hot path to it, and it is what the
+``AutoDiffXd`` controller runs (for ``ToAutoDiffXd()``, e.g. Drake's ``Linearize``).
 
 Units: SI (m, rad, s; τ in N for the base's force along the heading and N m for torques).
 """
@@ -74,8 +74,7 @@ import weakref
 import numpy as np
 import pydrake.math as drake_math
 from pydrake.autodiffutils import AutoDiffXd
-from pydrake.multibody.tree import MultibodyForces_
-from pydrake.symbolic import Expression, ExpressionKind, Variable
+from pydrake.symbolic import Expression, ExpressionKind
 from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 from pydrake.trajectories import Trajectory
@@ -111,7 +110,8 @@ DEFAULT_MANIPULABILITY_GAIN = 20.0
 NULL_SPACE_MODES = ("damping", "manipulability", "none")
 #: Layouts of the controller's desired-posture input: three ports "r_d", "rdot_d", "rddot_d"
 #: (the default), or one "desired" port [r_d; ṙ_d; r̈_d] (3p) that saves two port reads and two
-#: Python output callbacks of the source per evaluation (~16 % of a closed-loop evaluation).
+#: Python output callbacks of the source per evaluation (~12 % of a closed-loop evaluation; the
+#: paper example uses it).
 DESIRED_INPUTS = ("separate", "stacked")
 
 _TWO_PI = 2.0 * math.pi
@@ -391,77 +391,6 @@ def _CheckInputMatrix(model, dynamics):
             )
 
 
-class _InverseDynamicsByRnea:
-    """Eq. 9 for E = S with ONE inverse-dynamics call: τ = (SᵀS)⁻¹ Sᵀ (D (Ṡη + S a) + C q̇ + g)
-    = (SᵀS)⁻¹ (m + M a), since m + M a = Sᵀ (D Ṡη + C q̇ + g) + Sᵀ D S a.
-
-    ``MultibodyPlant.CalcInverseDynamics`` at (q, q̇ = S η) with known v̇ = Ṡη + S a returns
-    D v̇ + C q̇ − τ_g = D v̇ + C q̇ + g; it runs on the controller's own ReducedDynamics'
-    MultibodyPlant and context (so on its masses, scaled or not). Around it, compiled closed
-    forms of (q, q̇), v̇ and (SᵀS)⁻¹ Sᵀ b. The same number as
-    ``ReducedDynamics.CalcInverseDynamicsTorque`` (tested), without that method's argument
-    checks and array round trips (about 3 µs less per call). Only for E = S with SᵀS
-    structurally diagonal (the differential drive: SᵀS = diag(cos²φ + sin²φ, 1, 1, 1));
-    :meth:`Make` returns None otherwise.
-    """
-
-    @staticmethod
-    def Make(model, dynamics):
-        if not (isinstance(dynamics.input_matrix, str) and dynamics.input_matrix == "S"):
-            return None
-        if dynamics.scalar_type is not float:
-            return None
-        n, m = model.num_positions(), model.num_actuators()
-        q_vars, eta_vars = model.SymbolicVariables()
-        a_vars = [Variable(f"a{i}_") for i in range(m)]
-        b_vars = [Variable(f"b{i}_") for i in range(n)]
-
-        def E(v):
-            return v if isinstance(v, Expression) else Expression(v)
-
-        qs = np.array([E(v) for v in q_vars], dtype=object)
-        es = np.array([E(v) for v in eta_vars], dtype=object)
-        S = [[E(v) for v in row] for row in model.CalcS(qs)]
-        Sd = [[E(v) for v in row] for row in model.CalcSdot(qs, es)]
-
-        def Dot(u, v):
-            return sum((x * y for x, y in zip(u, v)), Expression(0.0))
-
-        columns = [[S[k][j] for k in range(n)] for j in range(m)]
-        StS = [[Dot(columns[i], columns[j]) for j in range(m)] for i in range(m)]
-        for i in range(m):
-            for j in range(m):
-                e = StS[i][j]
-                if i != j and not (e.get_kind() == ExpressionKind.Constant
-                                   and e.Evaluate() == 0.0):
-                    return None
-        x_qv = list(qs) + [Dot(S[k], es) for k in range(n)]
-        vdot = [Dot(Sd[k], es) + Dot(S[k], a_vars) for k in range(n)]
-        tau = [Dot(columns[i], b_vars) / StS[i][i] for i in range(m)]
-        accel, _ = CompileExpressions({"q": q_vars, "eta": eta_vars, "a": a_vars},
-                                      [x_qv, vdot], name="inverse_dynamics_kinematics")
-        from_b, _ = CompileExpressions({"q": q_vars, "b": b_vars}, [tau],
-                                       name="inverse_dynamics_tau")
-        return _InverseDynamicsByRnea(dynamics.multibody_dynamics, accel, from_b)
-
-    def __init__(self, multibody_dynamics, accel, from_b):
-        plant = multibody_dynamics.plant
-        self._context = multibody_dynamics.context
-        self._set = plant.SetPositionsAndVelocities
-        self._inverse_dynamics = plant.CalcInverseDynamics
-        self._forces = MultibodyForces_[float](plant)
-        self._accel = accel
-        self._from_b = from_b
-
-    def __call__(self, q, eta, a):
-        """τ (tuple) from q, eta, a (lists of floats)."""
-        x_qv, vdot = self._accel(q, eta, a)
-        context = self._context
-        self._set(context, np.array(x_qv))
-        b = self._inverse_dynamics(context, np.array(vdot), self._forces).tolist()
-        return self._from_b(q, b)[0]
-
-
 def _ConvertDynamics(dynamics, T):
     """The controller's ReducedDynamics for scalar type T."""
     if T is float:
@@ -589,8 +518,9 @@ def TaskSpaceController_(T):
             if self._is_float:
                 self._law, self._law_source = _GenerateFloatLaw(
                     self, self._kin_dB if self._use_gradient else self._kin)
-                self._idt = dynamics.CalcInverseDynamicsTorque
-                self._rnea = _InverseDynamicsByRnea.Make(model, dynamics)
+                # Eq. 9 on lists of floats: ReducedDynamics' own hot path (one
+                # CalcInverseDynamics call, no mass matrix).
+                self._idt = dynamics.CalcInverseDynamicsTorqueUnchecked
 
             self._state_port = self.DeclareVectorInputPort("plant_state", n + m)
             if desired_input == "separate":
@@ -602,7 +532,10 @@ def TaskSpaceController_(T):
             else:
                 self._desired_port = self.DeclareVectorInputPort("desired", 3 * p)
                 fast = self._CalcTauFastStacked
-            inputs = {self.all_input_ports_ticket()}
+            # The outputs depend on the inputs only (not on time): Drake recomputes them only
+            # when an input changes.
+            inputs = {self.input_port_ticket(self.get_input_port(i).get_index())
+                      for i in range(self.num_input_ports())}
             self.DeclareVectorOutputPort(
                 "tau", m, self._CalcTauOutput if self._law is None else fast,
                 prerequisites_of_calc=inputs)
@@ -830,54 +763,38 @@ def TaskSpaceController_(T):
         # ---- outputs ---------------------------------------------------------------------
         def _CalcTauFast(self, context, output):
             """The float hot path of the "tau" output (the law of _GenerateFloatLaw)."""
-            x = self._state_port.Eval(context)
-            xl = x.tolist()
+            xl = self._state_port.Eval(context).tolist()
             rd = self._rd_port.Eval(context).tolist()
             rv = self._rdotd_port.Eval(context).tolist()
             ra = self._rddotd_port.Eval(context).tolist()
             # One sum finds any NaN or inf (inf + -inf is NaN); _ReadAll then names the port.
             if not math.isfinite(sum(xl) + sum(rd) + sum(rv) + sum(ra)):
                 self._ReadAll(context)
+            output.SetFromVector(self._FastTau(context, xl, rd, rv, ra))
+
+        def _CalcTauFastStacked(self, context, output):
+            """The float hot path with the stacked "desired" input (one port read, not three)."""
+            xl = self._state_port.Eval(context).tolist()
+            d = self._desired_port.Eval(context).tolist()
+            if not math.isfinite(sum(xl) + sum(d)):
+                self._ReadAll(context)
+            p = self._p
+            output.SetFromVector(self._FastTau(context, xl, d[:p], d[p:2 * p], d[2 * p:]))
+
+        def _FastTau(self, context, xl, rd, rv, ra):
+            """τ (tuple) from finite lists: eq. 11 by the unrolled law, then eq. 9 by the
+            controller's ReducedDynamics (one inverse-dynamics call: (SᵀE)⁻¹ Sᵀ (D (Ṡη + S a)
+            + C q̇ + g) = (SᵀE)⁻¹ (m + M a) without forming M; tested against CalcControl)."""
             n = self._n
             q, eta = xl[:n], xl[n:]
             try:
                 a = self._law(q, eta, rd, rv, ra)[0]
             except ZeroDivisionError:
                 self._RaiseSingular(q)
-            # Eq. 9 by one inverse-dynamics (RNEA) call: (SᵀE)⁻¹ Sᵀ (D (Ṡη + S a) + C q̇ + g)
-            # = (SᵀE)⁻¹ (m + M a) without forming M (tested against CalcControl).
-            if self._rnea is not None:
-                tau = self._rnea(q, eta, a)
-                if not math.isfinite(sum(tau)):
-                    self._RaiseNonFiniteTau(context, xl, rd, tau)
-            else:
-                tau = self._idt(x[:n], x[n:], np.array(a))
-                if not math.isfinite(tau.dot(tau)):
-                    self._RaiseNonFiniteTau(context, xl, rd, tau)
-            output.SetFromVector(tau)
-
-        def _CalcTauFastStacked(self, context, output):
-            """The float hot path with the stacked "desired" input (one port read less x2)."""
-            x = self._state_port.Eval(context)
-            xl = x.tolist()
-            d = self._desired_port.Eval(context).tolist()
-            if not math.isfinite(sum(xl) + sum(d)):
-                self._ReadAll(context)
-            n, p = self._n, self._p
-            q, eta = xl[:n], xl[n:]
-            try:
-                a = self._law(q, eta, d[:p], d[p:2 * p], d[2 * p:])[0]
-            except ZeroDivisionError:
-                self._RaiseSingular(q)
-            if self._rnea is not None:
-                tau = self._rnea(q, eta, a)
-                if not math.isfinite(sum(tau)):
-                    self._RaiseNonFiniteTau(context, xl, d[:p], tau)
-            else:
-                tau = self._idt(x[:n], x[n:], np.array(a))
-                if not math.isfinite(tau.dot(tau)):
-                    self._RaiseNonFiniteTau(context, xl, d[:p], tau)
-            output.SetFromVector(tau)
+            tau = self._idt(q, eta, a)
+            if not math.isfinite(sum(tau)):
+                self._RaiseNonFiniteTau(context, xl, rd, tau)
+            return tau
 
         def _CalcTauOutput(self, context, output):
             q, eta, r_d, rdot_d, rddot_d = self._ReadAll(context)
@@ -1191,31 +1108,39 @@ def DesiredPostureSource_(T):
             return self._trajectory
 
         def _Eval(self, context, name):
+            """(r_d, ṙ_d, r̈_d) at the context's time (float arrays), memoized on the time."""
             t = context.get_time()
             if not self._is_float:
                 t = t.value()
             if t != self._memo_t:
                 try:
-                    triple = EvalDesired(self._trajectory, t)
+                    self._memo = EvalDesired(self._trajectory, t)
                 except ValueError as err:
                     raise ValueError(
                         f"DesiredPostureSource, output port '{name}' at t = {t!r} s: {err}"
                     ) from err
-                self._memo = (*triple, np.concatenate(triple))
                 self._memo_t = t
             return self._memo
 
         def _MakeCalc(self, index, name):
             if T is float:
-                # The hot path: one time comparison when the memo holds this time's values.
-                def Calc(context, output):
-                    if context.get_time() == self._memo_t:
-                        output.SetFromVector(self._memo[index])
-                    else:
+                if index < 3:
+                    def Calc(context, output):
                         output.SetFromVector(self._Eval(context, name)[index])
+                else:
+                    p = self._p
+
+                    def Calc(context, output):
+                        # Three slice writes into the output: cheaper than a concatenation.
+                        r_d, rdot_d, rddot_d = self._Eval(context, name)
+                        value = output.get_mutable_value()
+                        value[:p] = r_d
+                        value[p:2 * p] = rdot_d
+                        value[2 * p:] = rddot_d
             else:
                 def Calc(context, output):
-                    values = self._Eval(context, name)[index]
+                    values = self._Eval(context, name)
+                    values = np.concatenate(values) if index == 3 else values[index]
                     output.SetFromVector(np.array([AutoDiffXd(float(v)) for v in values],
                                                   dtype=object))
             return Calc
