@@ -48,6 +48,13 @@ RK3's 3 evaluations per step beat RK5's 7 and Bogacki-Shampine's 4 (measured ove
 the figures: the eq. 10 test shows the logged error following the analytic one to 4e-8 at this
 setting. The base's speed peaks at 0.41 m/s (the initial error's correction), a third of the
 top speed; the largest force is the 17 N push at t = 0.
+
+Wiring: the desired posture reaches the controller through ONE stacked port [r_d; ṙ_d; r̈_d]
+(``desired_input="stacked"``) rather than the three ports r_d, rdot_d, rddot_d: the same numbers
+(the closed loop is bit for bit the same, tested) for one port read and one source callback per
+evaluation instead of three, ~12 % of a closed-loop derivative evaluation
+(``benchmarks/bench_closed_loop.py``). The source still has the three separate outputs, which
+the loggers record.
 """
 
 from __future__ import annotations
@@ -92,7 +99,7 @@ class PaperExampleConfig:
     integrator: str = "runge_kutta3"
     accuracy: float = 1e-6
     log_period: float = 0.01  # s
-    desired_input: str = "separate"  # the controller's r_d, rdot_d, rddot_d ports
+    desired_input: str = "stacked"  # one [r_d; ṙ_d; r̈_d] port (module docstring)
 
     @property
     def Kp(self) -> np.ndarray:
