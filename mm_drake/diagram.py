@@ -103,7 +103,7 @@ class ClosedLoop:
     trajectory: object
     plant_dynamics: ReducedDynamics
     controller_dynamics: ReducedDynamics
-    log_period: float
+    log_period: float | None  # None: no loggers (``loggers`` is empty)
 
 
 def _Positive(name, value, unit):
@@ -133,7 +133,10 @@ def BuildClosedLoop(model, trajectory, Kp, Kd, *, plant_dynamics=None, controlle
         input_matrix: E for the default dynamics (None: E = S); not with ``plant_dynamics``.
         null_space: the controller's null-space term (``"damping"``, ``"manipulability"``,
             ``"none"``).
-        log_period: the loggers' period [s] > 0.
+        log_period: the loggers' period [s] > 0, or None for no loggers at all (then
+            :func:`Simulate` reports the final sample only: the closed loop's dynamics alone, as
+            ``benchmarks/bench_closed_loop.py`` measures them; even loggers that never sample
+            cost ~8 % of a derivative evaluation, their events being scheduled at every step).
         desired_input: ``"separate"`` (default: the source's r_d, rdot_d, rddot_d ports feed
             the controller's) or ``"stacked"`` (its ``desired`` port feeds the controller's
             single ``desired`` input: ~16 % cheaper per evaluation, see
@@ -149,7 +152,8 @@ def BuildClosedLoop(model, trajectory, Kp, Kd, *, plant_dynamics=None, controlle
         ValueError: the trajectory's size is not the model's p, a bad log period, or any error
             of the systems' constructors (gains, options).
     """
-    log_period = _Positive("log_period", log_period, "s")
+    if log_period is not None:
+        log_period = _Positive("log_period", log_period, "s")
     p = model.num_task_coordinates()
     rows = getattr(trajectory, "rows", None)
     if rows is None:
@@ -187,7 +191,7 @@ def BuildClosedLoop(model, trajectory, Kp, Kd, *, plant_dynamics=None, controlle
     builder.Connect(controller.GetOutputPort("tau"), plant.GetInputPort("tau"))
     systems = {"plant": plant, "controller": controller, "source": source}
     loggers = {}
-    for key, owner, port in _LOGGED_PORTS:
+    for key, owner, port in _LOGGED_PORTS if log_period is not None else ():
         logger = LogVectorOutput(systems[owner].GetOutputPort(port), builder, log_period)
         logger.set_name(f"log_{key}")
         loggers[key] = logger
@@ -201,7 +205,8 @@ def BuildClosedLoop(model, trajectory, Kp, Kd, *, plant_dynamics=None, controlle
 
 @dataclass
 class SimulationResult:
-    """Logs of one closed-loop simulation, one row per logged sample (times ascending).
+    """Logs of one closed-loop simulation, one row per logged sample (times ascending; for a
+    closed loop built with ``log_period=None``, one row: the final time).
 
     Arrays: ``times`` (N,), ``q`` (N, n), ``eta`` (N, m), ``r``, ``rdot``, ``r_d``, ``rdot_d``,
     ``rddot_d``, ``posture_error`` (r̃, angles wrapped), ``posture_error_rate`` (N, p),
@@ -359,14 +364,25 @@ def Simulate(closed_loop: ClosedLoop, duration, *, q0, eta0=None, integrator="ru
     simulator.AdvanceTo(duration)
     wall = time.perf_counter() - start_wall
 
-    logs = {key: logger.FindLog(context) for key, logger in closed_loop.loggers.items()}
-    times = logs["state"].sample_times().copy()
-    for key, log in logs.items():
-        if log.sample_times().shape != times.shape or np.any(log.sample_times() != times):
-            raise RuntimeError(f"logger {key!r} sampled at other times than the state's")
+    if closed_loop.loggers:
+        logs = {key: logger.FindLog(context) for key, logger in closed_loop.loggers.items()}
+        times = logs["state"].sample_times().copy()
+        for key, log in logs.items():
+            if log.sample_times().shape != times.shape or np.any(log.sample_times() != times):
+                raise RuntimeError(f"logger {key!r} sampled at other times than the state's")
 
-    def Rows(key):
-        return logs[key].data().T.copy()
+        def Rows(key):
+            return logs[key].data().T.copy()
+    else:
+        # No loggers: one sample, the signals evaluated at the final time and state.
+        times = np.array([context.get_time()])
+        systems = {"plant": closed_loop.plant, "controller": closed_loop.controller,
+                   "source": closed_loop.source}
+        final = {key: systems[owner].GetOutputPort(port).Eval(
+            systems[owner].GetMyContextFromRoot(context)) for key, owner, port in _LOGGED_PORTS}
+
+        def Rows(key):
+            return np.array(final[key], dtype=float).reshape(1, -1)
 
     state = Rows("state")
     stats = {

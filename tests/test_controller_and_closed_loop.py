@@ -439,6 +439,26 @@ def test_stacked_desired_input_is_the_same_closed_loop(model, dynamics):
         TaskSpaceController(model, dynamics, 4.0, 4.0, desired_input="mux")
 
 
+def test_closed_loop_without_loggers_is_the_same_simulation(model):
+    """log_period=None builds no loggers (the dynamics alone, as benchmarked); Simulate then
+    reports one sample, the final one, evaluated from the final context. Loggers that sample
+    only at the start and the end do not change the integrator's steps, so it is the logged
+    run's last sample to the last bit."""
+    trajectory = Circle([0.0, 0.0], 1.0, 20.0, duration=2.0)
+    q0 = PAPER_EXAMPLE.q0
+    runs = {lp: Simulate(BuildClosedLoop(model, trajectory, 4.0, 4.0, log_period=lp,
+                                         null_space="manipulability"), 2.0, q0=q0)
+            for lp in (None, 2.0)}
+    bare, logged = runs[None], runs[2.0]
+    assert BuildClosedLoop(model, trajectory, 4.0, 4.0, log_period=None).loggers == {}
+    assert bare.times.tolist() == [2.0] and logged.times.tolist() == [0.0, 2.0]
+    assert bare.stats["steps"] == logged.stats["steps"]
+    assert bare.stats["log_period"] is None
+    for key, array in bare.Arrays().items():
+        assert array.shape[0] == 1, key
+        np.testing.assert_array_equal(array[-1], logged.Arrays()[key][-1], err_msg=key)
+
+
 def test_simulate_reports_progress_and_statistics(model):
     closed_loop = BuildClosedLoop(model, Constant([1.0, 0.0, 1.5]), 4.0, 4.0, log_period=0.1)
     seen = []
