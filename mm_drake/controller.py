@@ -69,6 +69,7 @@ Units: SI (m, rad, s; τ in N for the base's force along the heading and N m for
 from __future__ import annotations
 
 import math
+import operator
 import weakref
 
 import numpy as np
@@ -821,28 +822,35 @@ def TaskSpaceController_(T):
                 f"r_d = {list(r_d)}; check the controller's dynamics (M, m)"
             )
 
+        def _ReadDesiredPart(self, context, index):
+            """r_d (index 0) or ṙ_d (1) as a list, reading only the port that holds it."""
+            if self._desired_port is None:
+                return self._Read((self._rd_port, self._rdotd_port)[index], context)
+            p = self._p
+            return self._Read(self._desired_port, context)[index * p:(index + 1) * p]
+
         def _CalcPostureErrorOutput(self, context, output):
             x = self._Read(self._state_port, context)
-            r_d = self._ReadDesired(context)[0]
+            r_d = self._ReadDesiredPart(context, 0)
             n = self._n
             r = self._Kinematics(x[:n], x[n:])[0]
             self._Output(output, self._Wrap([r_d[i] - r[i] for i in range(self._p)]))
 
         def _CalcErrorRateOutput(self, context, output):
             x = self._Read(self._state_port, context)
-            rdot_d = self._ReadDesired(context)[1]
+            rdot_d = self._ReadDesiredPart(context, 1)
             n, m = self._n, self._m
             eta = x[n:]
             B = self._Kinematics(x[:n], eta)[1]
-            self._Output(output, [rdot_d[i] - sum(B[i * m + j] * eta[j] for j in range(m))
+            self._Output(output, [rdot_d[i] - sum(map(operator.mul, B[i * m:(i + 1) * m], eta))
                                   for i in range(self._p)])
 
         def _CalcManipulabilityOutput(self, context, output):
             x = self._Read(self._state_port, context)
             n, m, p = self._n, self._m, self._p
             B = self._Kinematics(x[:n], x[n:])[1]
-            G = [sum(B[i * m + k] * B[j * m + k] for k in range(m))
-                 for i in range(p) for j in range(p)]
+            rows = [B[i * m:(i + 1) * m] for i in range(p)]
+            G = [sum(map(operator.mul, rows[i], rows[j])) for i in range(p) for j in range(p)]
             det = _Det(G, p)
             w = self._sqrt(det) if _Value(det) > 0.0 else 0.0 * det
             self._Output(output, [w])
