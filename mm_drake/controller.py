@@ -111,7 +111,7 @@ DEFAULT_MANIPULABILITY_GAIN = 20.0
 NULL_SPACE_MODES = ("damping", "manipulability", "none")
 #: Layouts of the controller's desired-posture input: three ports "r_d", "rdot_d", "rddot_d"
 #: (the default), or one "desired" port [r_d; ṙ_d; r̈_d] (3p) that saves two port reads and two
-#: Python output callbacks of the source per evaluation (~12 % of a closed-loop evaluation; the
+#: Python output callbacks of the source per evaluation (5-7 % of a closed-loop evaluation; the
 #: paper example uses it).
 DESIRED_INPUTS = ("separate", "stacked")
 

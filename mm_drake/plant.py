@@ -140,12 +140,16 @@ def MobileManipulatorPlant_(T):
 
         Scalar types: ``ToAutoDiffXd()`` and ``ToSymbolic()`` work; the converted plant holds
         ``dynamics.ToAutoDiffXd()`` / ``ToSymbolic()`` (its own MultibodyPlant_[T], with the
-        same input matrix and mass scale). A float plant's derivatives run a compiled hot path:
-        ~11 µs of body, ~17 µs per derivative evaluation inside the Simulator (Drake's native
-        continuous MultibodyPlant of the same URDF: ~7 µs; measured with drake 1.51.1 on 2
-        cores), of which ~6 µs are the Drake calls (SetPositionsAndVelocities, CalcMassMatrix,
-        CalcInverseDynamics). The other scalar types use the model's generic methods (a
-        symbolic derivative is a large closed-form expression: M⁻¹ of a 4 × 4 symbolic matrix).
+        same input matrix and mass scale). A float plant's derivatives run ONE generated
+        function (``ReducedDynamics.CalcStateDerivativeUnchecked``): ~10 µs per derivative
+        evaluation inside the Simulator, of which ~8 µs are the Drake calls
+        (SetPositionsAndVelocities, CalcMassMatrix, CalcInverseDynamics), plus ~3 µs for the
+        callback's reads, check and write (Drake's native continuous MultibodyPlant of the same
+        URDF: ~7 µs for a whole evaluation; drake 1.51.1 on 2 cores,
+        ``benchmarks/bench_closed_loop.py``). The logged outputs r, ṙ (compiled task posture)
+        and λ (``CalcConstraintForceUnchecked``) cost ~5, ~5 and ~15 µs per sample. The other
+        scalar types use the model's generic methods (a symbolic derivative is a large
+        closed-form expression: M⁻¹ of a 4 × 4 symbolic matrix).
 
         Errors: a NaN or inf in the state or in τ when the derivatives or outputs are evaluated
         raises (RuntimeError for the state, ValueError for τ), naming the entries and the time.
