@@ -194,7 +194,8 @@ def _SimulateScenario(args, progress_bar: bool):
     closed_loop = BuildClosedLoop(
         model, trajectory, Kp, Kd, null_space=config.null_space,
         null_space_damping=config.null_space_damping,
-        manipulability_gain=config.manipulability_gain, log_period=config.log_period)
+        manipulability_gain=config.manipulability_gain, log_period=config.log_period,
+        desired_input=config.desired_input)
     q0 = np.array(config.q0)
     if args.trajectory != "circle":
         # Start with the end effector 0.1 m off the path's start and at rest.

@@ -292,6 +292,26 @@ def _CheckInitial(name, value, size, names):
     return x
 
 
+#: Drake's "first same as last" schemes that, in Drake 1.51, restore the state after a rejected
+#: step without invalidating the cached values computed from it: the first derivative
+#: evaluation after each rejection then reads the REJECTED step's state through every output
+#: port (the plant's state as the controller sees it), though the context holds the restored
+#: one. Measured on a two-system feedback loop: exactly one stale evaluation per rejection, for
+#: these two schemes only (runge_kutta2/3, radau3, implicit_euler, velocity_implicit_euler and
+#: semi_explicit_euler are not affected). See tests/test_controller_and_closed_loop.py.
+STALE_CACHE_SCHEMES = frozenset({"runge_kutta5", "bogacki_shampine3"})
+
+
+def GuardAgainstStaleCaches(context, integrator: str) -> bool:
+    """Disables caching in ``context`` when ``integrator`` is one of
+    :data:`STALE_CACHE_SCHEMES` (correct results at the cost of recomputing every port value
+    each time it is read); returns whether it did."""
+    if integrator in STALE_CACHE_SCHEMES:
+        context.DisableCaching()
+        return True
+    return False
+
+
 def Simulate(closed_loop: ClosedLoop, duration, *, q0, eta0=None, integrator="runge_kutta3",
              accuracy=1e-6, max_step=None, progress=None) -> SimulationResult:
     """Simulates the closed loop from t = 0 to ``duration`` with Drake's ``Simulator``.
@@ -348,6 +368,7 @@ def Simulate(closed_loop: ClosedLoop, duration, *, q0, eta0=None, integrator="ru
     plant_context.get_mutable_continuous_state_vector().SetFromVector(
         np.concatenate([q0, eta0]))
     ig = ResetIntegratorFromFlags(simulator, integrator, max_step)
+    GuardAgainstStaleCaches(context, integrator)
     error_controlled = integrator not in _FIXED_STEP_SCHEMES
     if error_controlled:
         ig.set_target_accuracy(accuracy)

@@ -734,7 +734,8 @@ def NormalizeGraphvizIds(dot: str) -> str:
     """Renumbers the system ids in a ``GetGraphvizString`` text (``_17``, ``cluster17…``,
     ``s3``) in order of first appearance. Drake's ids count every system made in the process,
     so without this the text of one diagram depends on what was built before it; with it, the
-    text is a function of the diagram alone (used to detect a stale committed diagram)."""
+    text is a function of the diagram alone (used to detect a stale committed diagram). Edge
+    lines, whose order Drake does not fix, are sorted."""
     numbers: dict[str, str] = {}
 
     def Sub(match):
@@ -742,7 +743,19 @@ def NormalizeGraphvizIds(dot: str) -> str:
         new = numbers.setdefault(number, str(len(numbers)))
         return prefix + new
 
-    return _GRAPHVIZ_ID.sub(Sub, dot)
+    lines = _GRAPHVIZ_ID.sub(Sub, dot).split("\n")
+    # Drake writes the edges in an order that varies from run to run: sort each run of edge
+    # lines (their order has no meaning in Graphviz).
+    out, edges = [], []
+    for line in lines:
+        if " -> " in line:
+            edges.append(line)
+            continue
+        out += sorted(edges)
+        edges = []
+        out.append(line)
+    out += sorted(edges)
+    return "\n".join(out)
 
 
 def DiagramToGraphviz(diagram, dot_path, svg_path=None, *, max_depth: int | None = None,

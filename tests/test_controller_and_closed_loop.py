@@ -33,11 +33,12 @@ from mm_drake.controller import (
     TaskSpaceController,
     ValidateGain,
 )
-from mm_drake.diagram import BuildClosedLoop, MakeDefaultDynamics, Simulate
+from mm_drake.diagram import STALE_CACHE_SCHEMES, BuildClosedLoop, MakeDefaultDynamics, Simulate
 from mm_drake.paper_example import PAPER_EXAMPLE, PIONEER_3DX_TOP_SPEED, RunPaperExample
 from mm_drake.robots import PioneerCyton5Dof
 from mm_drake.robots.pioneer_cyton import LINK4_LENGTH
 from mm_drake.trajectories import Circle, Constant
+from mm_drake.verification import AnalyticErrorOfEq10
 
 N, M, P = 5, 4, 3
 
@@ -52,19 +53,7 @@ def dynamics(model):
     return MakeDefaultDynamics(model)
 
 
-def _AnalyticError(t, e0, ed0, kp, kd):
-    """r̃(t) of r̃̈ + kd r̃̇ + kp r̃ = 0 from (e0, ed0), for every damping ratio."""
-    a = 0.5 * kd
-    disc = a * a - kp
-    if abs(disc) < 1e-14:
-        C, S = np.ones_like(t), t
-    elif disc < 0.0:
-        w = math.sqrt(-disc)
-        C, S = np.cos(w * t), np.sin(w * t) / w
-    else:
-        w = math.sqrt(disc)
-        C, S = np.cosh(w * t), np.sinh(w * t) / w
-    return np.exp(-a * t) * (e0 * C + (ed0 + a * e0) * S)
+_AnalyticError = AnalyticErrorOfEq10  # r̃(t) of r̃̈ + kd r̃̇ + kp r̃ = 0, any damping
 
 
 def _QWithEndEffectorAt(model, phi, theta4, theta5, xy):
@@ -588,3 +577,70 @@ def test_simulate_refuses_bad_settings(model):
     with pytest.raises(ValueError, match="input_matrix is only for the default dynamics"):
         BuildClosedLoop(model, Constant([1.0, 0.0, 1.5]), 4.0, 4.0,
                         plant_dynamics=MakeDefaultDynamics(model), input_matrix="S")
+
+
+# ---- Drake's FSAL schemes and stale caches -----------------------------------------------------
+
+
+def _FeedbackLoopStaleCount(scheme, guard):
+    """A two-state plant fed back through a controller LeafSystem; counts the derivative
+    evaluations whose input is not the controller's law at the context's own (t, x)."""
+    from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
+    from pydrake.systems.framework import DiagramBuilder, LeafSystem
+
+    from mm_drake.diagram import GuardAgainstStaleCaches
+
+    def Law(t, x):
+        return -50.0 * x[0] - 3.0 * x[1] + math.sin(40.0 * t)
+
+    class Plant(LeafSystem):
+        def __init__(self):
+            super().__init__()
+            index = self.DeclareContinuousState(2)
+            self.u = self.DeclareVectorInputPort("u", 1)
+            self.DeclareStateOutputPort("x", index)
+            self.stale = 0
+
+        def DoCalcTimeDerivatives(self, context, derivatives):
+            x = context.get_continuous_state_vector().CopyToVector()
+            u = self.u.Eval(context)[0]
+            self.stale += abs(u - Law(context.get_time(), x)) > 1e-12
+            derivatives.get_mutable_vector().SetFromVector([x[1], u])
+
+    class Controller(LeafSystem):
+        def __init__(self):
+            super().__init__()
+            self.x = self.DeclareVectorInputPort("x", 2)
+            self.DeclareVectorOutputPort("u", 1, self.Calc)
+
+        def Calc(self, context, out):
+            out.SetAtIndex(0, Law(context.get_time(), self.x.Eval(context)))
+
+    builder = DiagramBuilder()
+    plant, ctrl = builder.AddSystem(Plant()), builder.AddSystem(Controller())
+    builder.Connect(plant.get_output_port(0), ctrl.get_input_port(0))
+    builder.Connect(ctrl.get_output_port(0), plant.get_input_port(0))
+    simulator = Simulator(builder.Build())
+    ResetIntegratorFromFlags(simulator, scheme, 0.1)
+    simulator.get_mutable_integrator().set_target_accuracy(1e-4)
+    context = simulator.get_mutable_context()
+    if guard:
+        assert GuardAgainstStaleCaches(context, scheme) == (scheme in STALE_CACHE_SCHEMES)
+    plant.GetMyMutableContextFromRoot(context).get_mutable_continuous_state_vector(
+    ).SetFromVector([1.0, 0.0])
+    simulator.AdvanceTo(2.0)
+    return plant.stale, simulator.get_integrator().get_num_step_shrinkages_from_error_control()
+
+
+@pytest.mark.parametrize("scheme", ["runge_kutta3", "runge_kutta5", "bogacki_shampine3",
+                                    "radau3"])
+def test_stale_cache_guard_for_drakes_fsal_schemes(scheme):
+    stale, rejections = _FeedbackLoopStaleCount(scheme, guard=False)
+    if scheme in STALE_CACHE_SCHEMES:
+        # The Drake behaviour the guard exists for (if this starts failing, Drake fixed it
+        # and the guard can go): one stale evaluation per rejected step.
+        assert rejections > 0 and stale == rejections
+    else:
+        assert stale == 0
+    stale, _ = _FeedbackLoopStaleCount(scheme, guard=True)
+    assert stale == 0
