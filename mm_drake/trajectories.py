@@ -282,11 +282,16 @@ class DesiredTrajectory(Trajectory):
             "(t0, duration), or construct it with hold=True to hold its end values."
         )
 
+    # Abstract: every concrete trajectory (Circle, Lemniscate, PointToPoint, Waypoints,
+    # Constant) defines both. (pybind's metaclass does not combine with abc.ABCMeta, so they
+    # are not declared with @abstractmethod.)
     def _Eval3Inside(self, t):
-        raise NotImplementedError
+        """(r, ṙ, r̈) at a time inside the span."""
+        raise TypeError(f"{type(self).__name__} does not define _Eval3Inside(t)")
 
     def _HigherInside(self, t, n):
-        raise NotImplementedError
+        """The n-th derivative (n >= 3) at a time inside the span."""
+        raise TypeError(f"{type(self).__name__} does not define _HigherInside(t, n)")
 
 
 # --------------------------------------------------------------------------------------------
