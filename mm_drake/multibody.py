@@ -239,6 +239,31 @@ def AddMobileManipulatorToBuilder(
     return plant, scene_graph, model_instance
 
 
+def _CheckSymbolicDynamicsWork(dynamics) -> None:
+    """Raises a clear ValueError if Drake cannot compute this plant's symbolic mass matrix.
+
+    Newer Drake releases (seen with 1.58; 1.51 works) divide by every body's mass in the
+    symbolic mass matrix, which fails ("Division by zero") for a URDF with massless bodies —
+    here the virtual base links base_x, base_y and the end-effector frame's link.
+    """
+    from importlib.metadata import version
+
+    try:
+        dynamics.CalcMassMatrix(np.zeros(dynamics.num_positions))
+    except RuntimeError as err:
+        if "Division by zero" not in str(err):
+            raise
+        plant = dynamics.plant
+        bodies = [plant.get_body(BodyIndex(i)) for i in range(1, plant.num_bodies())]
+        massless = [b.name() for b in bodies if b.default_mass() == 0.0]
+        raise ValueError(
+            f"drake {version('drake')}'s symbolic MultibodyPlant cannot "
+            f"compute the mass matrix of a plant with massless bodies ({', '.join(massless)}): "
+            f"it divides by each body's mass ({err}). The symbolic dynamics need drake 1.51 or "
+            "bodies with non-zero masses; mm_drake's symbolic kinematics work with any version."
+        ) from None
+
+
 class MultibodyDynamics:
     """D(q), C(q, qdot) qdot and g(q) of eq. 7, and kinematics, from a MultibodyPlant.
 
@@ -351,7 +376,9 @@ class MultibodyDynamics:
                 f"holds a MultibodyPlant_[{self._scalar_type.__name__}]."
             )
         out = MultibodyDynamics(self._plant.ToSymbolic(), self._expected_joint_names)
-        return out.ScaleMassesAndInertias(self._mass_scale)
+        out.ScaleMassesAndInertias(self._mass_scale)
+        _CheckSymbolicDynamicsWork(out)
+        return out
 
     def ScaleMassesAndInertias(self, factor) -> MultibodyDynamics:
         """Sets every body's mass to ``factor`` times its URDF (default) mass in this object's

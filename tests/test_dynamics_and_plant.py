@@ -490,7 +490,11 @@ def test_autodiff_plant_matches_float_plant_and_finite_differences(plant):
 
 
 def test_symbolic_plant_matches_float_plant(plant):
-    plant_sym = plant.ToSymbolic()
+    from test_urdf_and_multibody import SymbolicDynamicsRefused
+
+    plant_sym = SymbolicDynamicsRefused(plant.ToSymbolic)
+    if plant_sym is True:
+        return
     rng = np.random.default_rng(13)
     q, eta, tau = _RandomState(rng)
     context = plant_sym.CreateDefaultContext()

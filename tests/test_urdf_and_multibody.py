@@ -504,11 +504,30 @@ def test_scaled_masses_scale_D_and_bias(plant):
         np.testing.assert_allclose(C1, 0.8 * C0, rtol=0, atol=RTOL * 100)
     # The plant's default context and other contexts are untouched.
     np.testing.assert_allclose(nominal.CalcMassMatrix(q), D0, rtol=0, atol=0)
-    assert scaled.ToAutoDiffXd().mass_scale == 0.8 and scaled.ToSymbolic().mass_scale == 0.8
+    assert scaled.ToAutoDiffXd().mass_scale == 0.8
+    symbolic = SymbolicDynamicsRefused(scaled.ToSymbolic)
+    assert symbolic is True or symbolic.mass_scale == 0.8
+
+
+def SymbolicDynamicsRefused(make):
+    """Calls ``make()`` (a symbolic conversion). On drake 1.51 it must succeed (returns None);
+    newer releases divide by every body's mass in the symbolic mass matrix, and then the
+    conversion must refuse with the clear error naming the massless bodies (returns True)."""
+    from importlib.metadata import version
+
+    try:
+        return make()
+    except ValueError as err:
+        major, minor = (int(v) for v in version("drake").split(".")[:2])
+        assert (major, minor) > (1, 51), f"drake {version('drake')} should support it: {err}"
+        assert "massless bodies (base_x, base_y, end_effector)" in str(err)
+        return True
 
 
 def test_symbolic_wrapper(dynamics):
-    dynamics_sym = dynamics.ToSymbolic()
+    dynamics_sym = SymbolicDynamicsRefused(dynamics.ToSymbolic)
+    if dynamics_sym is True:
+        return
     assert dynamics_sym.scalar_type is Expression
     q = np.array([0.3, -0.2, 0.7, 1.1, -0.4])
     D_sym = dynamics_sym.CalcMassMatrix(q)
