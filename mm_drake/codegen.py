@@ -10,10 +10,12 @@ the generic code on floats, and the tests check that both agree to rounding.
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 
+import pydrake.math as drake_math
 from pydrake.symbolic import Expression, ExpressionKind, Variable
 
-__all__ = ["CompileExpressions"]
+__all__ = ["CompileExpressions", "MakeFunction", "GENERIC_MATH"]
 
 _UNARY = {
     ExpressionKind.Sin: "_m.sin",
@@ -30,6 +32,24 @@ _UNARY = {
     ExpressionKind.Cosh: "_m.cosh",
     ExpressionKind.Tanh: "_m.tanh",
 }
+
+
+#: What ``_m`` stands for in generated code run on any scalar type (float, AutoDiffXd,
+#: Expression): pydrake.math's overloads of the functions the emitter writes.
+GENERIC_MATH = SimpleNamespace(**{
+    name: getattr(drake_math, name)
+    for name in ("sin", "cos", "tan", "asin", "acos", "atan", "atan2", "sqrt", "exp", "log",
+                 "sinh", "cosh", "tanh")
+})
+
+
+def MakeFunction(source: str, name: str, generic: bool = False, bindings=None):
+    """The function ``name`` defined by generated ``source``: with ``_m`` = ``math`` (floats
+    only, fastest) or, if ``generic``, :data:`GENERIC_MATH` (every scalar type); ``bindings``
+    adds other globals the source uses."""
+    scope = {"_m": GENERIC_MATH if generic else math, **(bindings or {})}
+    exec(compile(source, f"<mm_drake.codegen {name}>", "exec"), scope)  # noqa: S102
+    return scope[name]
 
 
 class _Emitter:
@@ -115,6 +135,4 @@ def CompileExpressions(inputs: dict, outputs: list, name: str = "compiled"):
         [f"def {name}({', '.join(inputs)}):"] + header + emitter.lines
         + [f"    return ({', '.join(results)},)"]
     )
-    scope = {"_m": math}
-    exec(compile(source, f"<mm_drake.codegen {name}>", "exec"), scope)  # noqa: S102
-    return scope[name], source
+    return MakeFunction(source, name), source

@@ -80,7 +80,7 @@ from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 from pydrake.trajectories import Trajectory
 
-from mm_drake.codegen import CompileExpressions
+from mm_drake.codegen import CompileExpressions, MakeFunction
 from mm_drake.trajectories import DesiredTrajectory, EvalDesired
 
 __all__ = [
@@ -309,24 +309,6 @@ def _MatVec(Mrows, v):
 _DBS_CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
-class _GenericMath:
-    """``_m`` for compiled code on AutoDiffXd (and float) scalars."""
-
-    sin = staticmethod(drake_math.sin)
-    cos = staticmethod(drake_math.cos)
-    tan = staticmethod(drake_math.tan)
-    asin = staticmethod(drake_math.asin)
-    acos = staticmethod(drake_math.acos)
-    atan = staticmethod(drake_math.atan)
-    atan2 = staticmethod(drake_math.atan2)
-    sqrt = staticmethod(drake_math.sqrt)
-    exp = staticmethod(drake_math.exp)
-    log = staticmethod(drake_math.log)
-    sinh = staticmethod(drake_math.sinh)
-    cosh = staticmethod(drake_math.cosh)
-    tanh = staticmethod(drake_math.tanh)
-
-
 def _CompiledKinematicsWithBDerivatives(model):
     """The task kinematics and the derivatives of B along the actuator directions,
     ``D_j B = Σ_k ∂B/∂q_k S_kj`` (so that ``d/dt B = Σ_j (D_j B) η_j``), in ONE compiled
@@ -364,9 +346,7 @@ def _CompiledKinematicsWithBDerivatives(model):
                [AsExpression(e) for e in bde], [flat[i] for i in indices]]
     fn, source = CompileExpressions({"q": q_vars, "eta": eta_vars}, outputs,
                                     name="kinematics_with_dB")
-    scope = {"_m": _GenericMath}
-    exec(compile(source, "<mm_drake.controller kinematics_with_dB>", "exec"), scope)  # noqa: S102
-    cached = (fn, scope["kinematics_with_dB"], indices)
+    cached = (fn, MakeFunction(source, "kinematics_with_dB", generic=True), indices)
     _DBS_CACHE[model] = cached
     return cached
 
@@ -1037,10 +1017,9 @@ def _GenerateFloatLaw(ctrl, kin):
              f"({', '.join(f'e{i}' for i in rng_p)},), "
              f"({', '.join(f'ed{i}' for i in rng_p)},), w, lam2")
     source = "\n".join(L)
-    scope = {"_kin": kin, "_sqrt": math.sqrt,
-             "_rem": math.remainder}
-    exec(compile(source, "<mm_drake.controller law>", "exec"), scope)  # noqa: S102
-    return scope["law"], source
+    law = MakeFunction(source, "law", bindings={"_kin": kin, "_sqrt": math.sqrt,
+                                                "_rem": math.remainder})
+    return law, source
 
 
 TaskSpaceController = TaskSpaceController_[None]

@@ -51,7 +51,6 @@ from __future__ import annotations
 import math
 import re
 import weakref
-from types import SimpleNamespace
 
 import numpy as np
 import pydrake.math as drake_math
@@ -59,7 +58,7 @@ from pydrake.autodiffutils import AutoDiffXd
 from pydrake.symbolic import Expression, ExpressionKind, Variable
 
 from mm_drake._scalar import AsVector, ScalarKind
-from mm_drake.codegen import CompileExpressions
+from mm_drake.codegen import CompileExpressions, MakeFunction
 from mm_drake.model import MobileManipulatorModel
 from mm_drake.multibody import MultibodyDynamics
 
@@ -79,14 +78,6 @@ _KIND_OF_TYPE = {
     AutoDiffXd: ScalarKind.AUTODIFF,
     Expression: ScalarKind.SYMBOLIC,
 }
-
-# The math functions of the compiled code, for every scalar type (pydrake.math's overloads).
-_GENERIC_MATH = SimpleNamespace(
-    sin=drake_math.sin, cos=drake_math.cos, tan=drake_math.tan, asin=drake_math.asin,
-    acos=drake_math.acos, atan=drake_math.atan, atan2=drake_math.atan2, sqrt=drake_math.sqrt,
-    exp=drake_math.exp, log=drake_math.log, sinh=drake_math.sinh, cosh=drake_math.cosh,
-    tanh=drake_math.tanh,
-)
 
 # model -> its scalar-generic Ȧᵀq̇ function (built once per model).
 _GENERIC_CONSTRAINT_FUNCTIONS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
@@ -683,9 +674,7 @@ def _GenericConstraintFunction(model):
         Adot_qdot, _, q_vars, qd_vars = _SymbolicConstraintTerms(model)
         _, source = CompileExpressions({"q": q_vars, "qdot": qd_vars}, [Adot_qdot],
                                        name="constraint_rate")
-        scope = {"_m": _GENERIC_MATH}
-        exec(compile(source, "<mm_drake.dynamics constraint_rate>", "exec"), scope)  # noqa: S102
-        cached = scope["constraint_rate"]
+        cached = MakeFunction(source, "constraint_rate", generic=True)
         _GENERIC_CONSTRAINT_FUNCTIONS[model] = cached
     return cached
 
@@ -856,10 +845,8 @@ class _CompiledTerms:
         else:
             self.constraint = Compile({"q": q_vars, "qdot": qd_vars}, [Adot_qdot, A_flat],
                                       "constraint")
-        scope = {"_Error": NotPositiveDefiniteError}
-        exec(compile(_LdltSolveSource(m), "<mm_drake.dynamics ldlt_solve>", "exec"),  # noqa: S102
-             scope)
-        self.solve = scope["ldlt_solve"]
+        self.solve = MakeFunction(_LdltSolveSource(m), "ldlt_solve",
+                                  bindings={"_Error": NotPositiveDefiniteError})
 
     def FusedSources(self) -> dict:
         """Python sources of the float hot paths as ONE function each, with the Drake calls
@@ -915,12 +902,10 @@ class _CompiledTerms:
     def Bind(self, plant, context, forces) -> dict:
         """The functions of :meth:`FusedSources` on this plant, context and (zero) applied
         forces: name -> function of lists of floats returning a tuple of floats."""
-        scope = {"_m": math, "_array": np.array, "_Error": NotPositiveDefiniteError,
-                 "_set": plant.SetPositionsAndVelocities, "_mass_matrix": plant.CalcMassMatrix,
-                 "_inverse_dynamics": plant.CalcInverseDynamics, "_context": context,
-                 "_forces": forces}
-        functions = {}
-        for name, source in self.FusedSources().items():
-            exec(compile(source, f"<mm_drake.dynamics {name}>", "exec"), scope)  # noqa: S102
-            functions[name] = scope[name]
-        return functions
+        bindings = {"_array": np.array, "_Error": NotPositiveDefiniteError,
+                    "_set": plant.SetPositionsAndVelocities,
+                    "_mass_matrix": plant.CalcMassMatrix,
+                    "_inverse_dynamics": plant.CalcInverseDynamics, "_context": context,
+                    "_forces": forces}
+        return {name: MakeFunction(source, name, bindings=bindings)
+                for name, source in self.FusedSources().items()}
