@@ -172,7 +172,11 @@ def test_paper_B_closed_form_and_singularity(paper):
         # det(B Bᵀ) for this B is 2·(0.15 cos θ4)² (closed form derived by hand).
         w = paper.CalcManipulability(q)
         assert abs(w - math.sqrt(2.0) * 0.15 * abs(math.cos(t4))) < TOL
-    assert paper.CalcManipulability([0, 0, 0.3, math.pi / 2, 0.7]) < 1e-12
+    # At the singularity the smallest singular value is exact to about ε‖B‖ (‖B‖ < 2 here); a
+    # square root of a rounded determinant of B Bᵀ would give ~1e-8 instead.
+    singular = [0, 0, 0.3, math.pi / 2, 0.7]
+    assert paper.CalcManipulability(singular) < 1e-15
+    assert paper.CalcBatchKinematics(np.array([singular]))["manipulability"][0] < 1e-15
 
 
 def test_manipulability_generic_scalars(paper):

@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from mm_drake.kinematics.algebra import GramRootDeterminant
 from mm_drake.validation import FiniteVector, Positive
 
 if TYPE_CHECKING:
@@ -91,7 +92,7 @@ def BasePlacementMap(robot: Robot, target: npt.ArrayLike, xs: npt.ArrayLike, ys:
     out = model.CalcBatchKinematics(Q)
     distance = np.linalg.norm(target - out["X_WE"][:, :3, 3], axis=1)
     Jp = out["J"][:, 3:6, :][:, :, arm]
-    w = np.sqrt(np.maximum(np.linalg.det(Jp @ np.swapaxes(Jp, 1, 2)), 0.0))
+    w = GramRootDeterminant(Jp)
     reached = distance <= tolerance
     shape = X.shape
     return {"xs": xs, "ys": ys, "Q": Q.reshape(*shape, n), "error": distance.reshape(shape),

@@ -13,6 +13,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
+import numpy as np
+
 from mm_drake.kinematics.scalar import Require
 
 if TYPE_CHECKING:
@@ -25,6 +27,7 @@ __all__ = [
     "Det",
     "Dot",
     "FactorLDLT",
+    "GramRootDeterminant",
     "MatMul",
     "MatVec",
     "SolveLDLT",
@@ -177,6 +180,23 @@ def Det(M: Sequence[Sequence[Scalar]]) -> Scalar:
         return total
 
     return Minor(0, tuple(range(size)))
+
+
+def GramRootDeterminant(B: np.ndarray) -> np.ndarray:
+    """√det(B Bᵀ) of a float (…, p, m) array, for each matrix of the stack (0 where p > m):
+    |∏ diag R| of the QR factorization Bᵀ = Q R.
+
+    Equal to the square root of the Gram determinant, but accurate near a singularity: a
+    determinant formed from B Bᵀ carries rounding of order ε‖B‖⁴, whose square root (~1e-8 ‖B‖²)
+    would hide how close B is to losing rank, whereas R's diagonal, like B's singular values, is
+    exact to about ε‖B‖ (Householder QR is backward stable). QR costs about a fifth of an SVD.
+    """
+    B = np.asarray(B, dtype=float)
+    p, m = B.shape[-2], B.shape[-1]
+    if p > m:
+        return np.zeros(B.shape[:-2])
+    R = np.linalg.qr(np.swapaxes(B, -1, -2), mode="r")
+    return np.abs(np.prod(np.diagonal(R, axis1=-2, axis2=-1), axis=-1))
 
 
 def Adjugate(M: Sequence[Sequence[Scalar]]) -> list[list[Scalar]]:

@@ -27,6 +27,7 @@ from pydrake.autodiffutils import AutoDiffXd
 from pydrake.symbolic import Expression, Variable
 
 from mm_drake.codegen import Cached, Trace
+from mm_drake.kinematics.algebra import Det, GramRootDeterminant
 from mm_drake.kinematics.bases import WheeledBase
 from mm_drake.kinematics.kinematic_chain import REVOLUTE, KinematicChain
 from mm_drake.kinematics.scalar import (
@@ -503,10 +504,10 @@ class MobileManipulatorModel:
         """√det(B Bᵀ): Yoshikawa's manipulability of the task posture w.r.t. η."""
         B = self.CalcB(q)
         if B.dtype != object:
-            return float(np.sqrt(max(np.linalg.det(B @ B.T), 0.0)))
+            return float(GramRootDeterminant(B))
         BBt = B.dot(B.T)
         kind = ScalarKind.AUTODIFF if isinstance(B.flat[0], AutoDiffXd) else ScalarKind.SYMBOLIC
-        return kind.sqrt(_Det(BBt.tolist()))
+        return kind.sqrt(Det(BBt.tolist()))
 
     # ---- batches of configurations (vectorized) ------------------------------------------
     def CalcBatchKinematics(self, Q: npt.ArrayLike) -> dict[str, np.ndarray]:
@@ -545,9 +546,7 @@ class MobileManipulatorModel:
         r = np.stack(out[k:k + p], axis=-1).reshape(count, p)
         k += p
         B = np.stack(out[k:k + p * m], axis=-1).reshape(count, p, m)
-        det = np.linalg.det(B @ np.swapaxes(B, 1, 2))
-        return {"X_WE": X, "J": J, "r": r, "B": B,
-                "manipulability": np.sqrt(np.maximum(det, 0.0))}
+        return {"X_WE": X, "J": J, "r": r, "B": B, "manipulability": GramRootDeterminant(B)}
 
     def _GenerateBatchKinematics(self):
         n = self._n
@@ -678,19 +677,4 @@ def _AddSkip(a, b):
     if isinstance(b, float) and b == 0.0:
         return a
     return a + b
-
-
-def _Det(M):
-    """Determinant of a small square matrix of any scalar type (Laplace expansion)."""
-    size = len(M)
-    if size == 1:
-        return M[0][0]
-    if size == 2:
-        return M[0][0] * M[1][1] - M[0][1] * M[1][0]
-    total = 0.0
-    for j in range(size):
-        minor = [row[:j] + row[j + 1:] for row in M[1:]]
-        term = M[0][j] * _Det(minor)
-        total = total + term if j % 2 == 0 else total - term
-    return total
 
