@@ -149,6 +149,30 @@ def test_a_run_starts_with_the_stated_posture_error(robot):
     np.testing.assert_allclose(result.posture_error[0], error0, rtol=0, atol=1e-10)
 
 
+def test_a_pose_so3_run_starts_with_the_stated_position_and_rotation_error(tiago):
+    """For the 6-D task on SO(3) the initial error is (p_d − p_WE, Log(R_d R_WEᵀ)): checked with
+    Drake's RigidTransform and AngleAxis, not the project's SO(3) code, and on the logged error."""
+    from pydrake.common.eigen_geometry import AngleAxis
+    from pydrake.math import RotationMatrix
+
+    from mm_drake.scenarios.tiago_example import TIAGO_EXAMPLE
+
+    error0 = np.array([0.05, -0.03, 0.02, 0.2, -0.1, 0.15])  # m, then a rotation vector (rad)
+    scenario = replace(TIAGO_EXAMPLE.AsScenario(duration=0.02), initial_task_error=tuple(error0))
+    q0, _ = scenario.InitialState(tiago.model)
+    r_d0 = scenario.MakeTrajectory(tiago.model).value(0.0)[:, 0]
+    X_WE = tiago.model.CalcEndEffectorPose(q0)
+    np.testing.assert_allclose(r_d0[:3] - X_WE.translation(), error0[:3], rtol=0, atol=1e-10)
+    angle = np.linalg.norm(r_d0[3:])
+    R_d = RotationMatrix(AngleAxis(angle, r_d0[3:] / angle))
+    angle_axis = (R_d @ X_WE.rotation().inverse()).ToAngleAxis()
+    np.testing.assert_allclose(angle_axis.angle() * angle_axis.axis(), error0[3:], rtol=0,
+                               atol=1e-10)
+    assert np.max(np.abs(q0 - np.array(TIAGO_EXAMPLE.q0))) < 0.5  # near the seed
+    result = scenario.Run(tiago)
+    np.testing.assert_allclose(result.posture_error[0], error0, rtol=0, atol=1e-10)
+
+
 def test_an_initial_error_of_the_wrong_size_is_a_clear_error():
     scenario = Scenario(trajectory={"kind": "constant", "r": (0.0, 0.0)},
                         q0=(0.0, 0.0, 0.0, 0.2, 0.1), initial_task_error=(0.0, 0.0, 0.0),

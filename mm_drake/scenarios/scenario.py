@@ -35,8 +35,9 @@ class in :mod:`mm_drake.trajectories`; the scenario's duration is passed on unle
 
 Where the run starts: ``q0`` (None: q = 0) and ``eta0`` (None: at rest). With
 ``initial_task_error`` r̃₀ (p numbers, m and rad), q0 is only the seed of a Gauss-Newton search
-(minimum-norm steps on J_r) for the configuration whose posture error at t = 0 is r̃₀:
-r_d(0) − r(q0) = r̃₀ (angles wrapped; not for a task with rotation rows, ``"pose_so3"``).
+(minimum-norm steps on the error's Jacobian, by AutoDiffXd) for the configuration whose task
+error at t = 0 is r̃₀: the error the control law drives to zero, r_d(0) − r(q0) with angles
+wrapped, and for ``"pose_so3"`` (p_d − p_WE, Log(R_d R_WEᵀ)) (position, then rotation vector).
 """
 
 from __future__ import annotations
@@ -48,6 +49,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
+from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
 
 from mm_drake import trajectories as _trajectories
 from mm_drake.control.task_space import (
@@ -295,25 +297,22 @@ class Scenario:
                              owner="Scenario"))
         if self.initial_task_error is None:
             return q, eta0
-        if model.task.rotation_rows:
-            raise ValueError(
-                f"Scenario: initial_task_error is not available for the task {model.task.name!r}"
-                " (its rotation error is not a difference of postures); give q0 instead")
         p = model.num_task_coordinates()
         error0 = FiniteVector("initial_task_error", self.initial_task_error, p,
                               model.task_coordinate_names(), owner="Scenario")
         trajectory = trajectory if trajectory is not None else self.MakeTrajectory(model)
-        r_target = trajectory.value(0.0)[:, 0] - error0
+        r_d = trajectory.value(0.0)[:, 0]
+        at_rest, no_rate = np.zeros(m), np.zeros(p)
         residual = None
         for _ in range(_INITIAL_POSTURE_ITERATIONS):
-            residual = model.WrapPostureError(r_target - model.CalcPosture(q))
+            e, _ = model.CalcTaskErrors(InitializeAutoDiff(q).ravel(), at_rest, r_d, no_rate)
+            residual = ExtractValue(e).ravel() - error0
             if float(np.max(np.abs(residual))) < _INITIAL_POSTURE_TOLERANCE:
                 return q, eta0
-            step = np.linalg.lstsq(model.CalcPostureJacobian(q), residual, rcond=None)[0]
-            q = q + step
+            q = q - np.linalg.lstsq(ExtractGradient(e), residual, rcond=None)[0]
         raise ValueError(
             f"Scenario: no configuration near q0 = {list(self._SeedQ(model))} starts with the "
-            f"posture error initial_task_error = {list(error0)} (the search's residual after "
+            f"task error initial_task_error = {list(error0)} (the search's residual after "
             f"{_INITIAL_POSTURE_ITERATIONS} Gauss-Newton steps is "
             f"{float(np.max(np.abs(residual))):.3g}); give a smaller error or another q0")
 
