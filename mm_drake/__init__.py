@@ -111,6 +111,7 @@ _EXPORTS = {
     "ComparePhysics": "mm_drake.contact.compare",
     "CircleScenario": "mm_drake.contact.scenarios",
     "RampedCircle": "mm_drake.contact.scenarios",
+    "RampedPoseCircle": "mm_drake.contact.scenarios",
     "WriteComparisonFigures": "mm_drake.contact.plots",
     "SaveComparisonAnimationHtml": "mm_drake.contact.visualization",
     # generated code

@@ -75,6 +75,7 @@ __all__ = [
     "PoseCircle",
     "PosePointToPoint",
     "PoseTrajectory",
+    "RotationArgument",
     "Waypoints",
 ]
 
@@ -339,7 +340,8 @@ class _PlanarCurve(DesiredTrajectory):
 
     @staticmethod
     def _TangentYaw(theta):
-        raise NotImplementedError
+        raise NotImplementedError("a _PlanarCurve subclass gives the yaw of its tangent at θ "
+                                  "(_TangentYaw(theta), rad)")
 
 
 class Circle(_PlanarCurve):
@@ -697,9 +699,14 @@ class Constant(DesiredTrajectory):
 # 6-D poses (the task "pose_so3").
 
 
-def _Rotation(owner, name, value):
+def RotationArgument(owner: str, name: str, value: object) -> np.ndarray:
     """A 3 × 3 rotation matrix (float array) from a RotationMatrix, a RollPitchYaw or a 3 × 3
-    array (orthonormal with determinant 1 to 1e-6; projected to the nearest rotation)."""
+    array (orthonormal with determinant 1 to 1e-6; projected to the nearest rotation): how the
+    pose trajectories take their orientations.
+
+    Raises:
+        ValueError: ``value`` is none of these, naming ``owner`` and ``name``.
+    """
     if isinstance(value, RotationMatrix):
         return value.matrix().copy()
     if isinstance(value, RollPitchYaw):
@@ -732,7 +739,7 @@ def _Pose(owner, name, value):
             f"{owner}: {name} must be a pose: a pydrake RigidTransform or a pair (position "
             f"(x, y, z) in m, rotation); got {value!r}") from None
     return (np.array(_Vector(owner, f"{name}'s position (m)", position, size=3)),
-            _Rotation(owner, f"{name}'s rotation", rotation))
+            RotationArgument(owner, f"{name}'s rotation", rotation))
 
 
 def _Mat9(M):
@@ -862,7 +869,8 @@ class PoseCircle(PoseTrajectory):
         center = _Vector(owner, "center (c_x, c_y, c_z), m", center, size=3)
         radius = Positive("radius", radius, "m", owner=owner)
         period = Positive("period", period, "s", owner=owner)
-        R0 = np.eye(3) if orientation is None else _Rotation(owner, "orientation", orientation)
+        R0 = (np.eye(3) if orientation is None else
+              RotationArgument(owner, "orientation", orientation))
         if heading not in ("tangent", "constant"):
             raise ValueError(f"{owner}: heading must be 'tangent' or 'constant'; got {heading!r}")
         tilt = RealNumber("tilt", tilt, "rad", owner=owner)

@@ -14,9 +14,9 @@ from pydrake.systems.primitives import ConstantVectorSource
 
 from mm_drake.contact.closed_loop import BuildContactClosedLoop
 from mm_drake.contact.compare import ComparePhysics, Odometry
-from mm_drake.contact.scenarios import CircleScenario, RampedCircle
+from mm_drake.contact.scenarios import CircleScenario, RampedCircle, RampedPoseCircle
 from mm_drake.contact.twin import GRAVITY, ContactParameters, ContactTwin
-from mm_drake.robots import PioneerCyton5Dof
+from mm_drake.robots import PioneerCyton5Dof, Tiago
 
 COARSE = 0.01  # [s] the twin's step in these tests
 
@@ -206,3 +206,53 @@ def test_the_twins_motors_give_at_most_their_effort_limit(robot):
         speeds[limits] = plant.GetVelocities(context)[twin._v_index[0]]
     assert speeds[True] == pytest.approx(2.925 / J * 0.1, rel=1e-3)
     assert speeds[False] == pytest.approx(10.0 / J * 0.1, rel=1e-3)
+
+
+def test_the_ramped_pose_circle_is_consistent_with_its_rates():
+    """For "pose_so3": R_d(0) = R_0, the rotation rows are Log R_d, ω_d with Ṙ_d = [ω_d]× R_d
+    and ω̇_d = dω_d/dt (central differences, h = 1e-6: error ~h² + ε/h), positions likewise, on
+    the ramp and after it; the same path as the planar RampedCircle."""
+    from pydrake.common.eigen_geometry import AngleAxis
+    from pydrake.math import RollPitchYaw, RotationMatrix
+
+    R0 = RollPitchYaw(0.3, -0.4, 1.1).ToRotationMatrix().matrix()
+    traj = RampedPoseCircle([0.2, -0.1], 1.5, 0.3, 3.0, z=0.8, orientation=R0)
+    planar = RampedCircle([0.2, -0.1], 1.5, 0.3, 3.0)
+    assert traj.peak_tangential_acceleration == planar.peak_tangential_acceleration
+    np.testing.assert_allclose(traj.CalcPose(0.0).rotation().matrix(), R0, rtol=0, atol=1e-15)
+    h = 1e-6
+    for t in (0.7, 2.2, 4.0):
+        rows = traj.value(t)[:, 0]
+        X = traj.CalcPose(t)
+        np.testing.assert_allclose(rows[:2], planar.value(t)[:2, 0], rtol=0, atol=1e-15)
+        assert rows[2] == 0.8
+        aa = AngleAxis(np.linalg.norm(rows[3:]), rows[3:] / np.linalg.norm(rows[3:]))
+        np.testing.assert_allclose(RotationMatrix(aa).matrix(), X.rotation().matrix(), rtol=0,
+                                   atol=1e-12)
+        v, a = traj.EvalDerivative(t, 1)[:, 0], traj.EvalDerivative(t, 2)[:, 0]
+        Rp, Rm = (traj.CalcPose(t + d).rotation().matrix() for d in (h, -h))
+        W = (Rp - Rm) / (2 * h) @ X.rotation().matrix().T
+        np.testing.assert_allclose([W[2, 1], W[0, 2], W[1, 0]], v[3:], rtol=0, atol=1e-8)
+        fd = (traj.EvalDerivative(t + h, 1)[:, 0] - traj.EvalDerivative(t - h, 1)[:, 0]) / (2 * h)
+        np.testing.assert_allclose(a, fd, rtol=0, atol=1e-8)
+        pos = (traj.value(t + h)[:3, 0] - traj.value(t - h)[:3, 0]) / (2 * h)
+        np.testing.assert_allclose(v[:3], pos, rtol=0, atol=1e-8)
+    with pytest.raises(ValueError, match="RampedPoseCircle: orientation must be a rotation matrix"):
+        RampedPoseCircle([0.0, 0.0], 1.0, 0.3, 3.0, z=0.5, orientation=2 * np.eye(3))
+
+
+def test_the_twin_has_the_ideal_models_joints_without_damping():
+    """TIAGo's URDF gives its joints viscous damping (1 N m s/rad on the arm, 1000 N s/m on
+    the torso), which eq. 7 does not have: the twin zeroes it unless asked to keep it."""
+    robot = Tiago(wheel_level=True)
+    for keep in (False, True):
+        twin = ContactTwin(robot, ContactParameters(joint_damping=keep))
+        plant, _ = twin.AddToBuilder(DiagramBuilder())
+        damping = {plant.get_joint(i).name(): plant.get_joint(i).default_damping_vector()
+                   for i in plant.GetJointIndices(twin.instance)
+                   if plant.get_joint(i).num_velocities()}
+        largest = max(float(np.max(np.abs(d))) for d in damping.values())
+        if keep:
+            assert largest >= 1.0 and float(damping["arm_1_joint"][0]) == 1.0
+        else:
+            assert largest == 0.0

@@ -64,7 +64,9 @@ class Executor:
 
     def Map(self, function: Callable[[RunTask], dict],
             tasks: Iterable[RunTask]) -> Iterator[tuple[RunTask, dict]]:
-        raise NotImplementedError
+        """Runs ``function`` on each task and yields ``(task, record)`` as runs finish."""
+        raise NotImplementedError(f"{type(self).__name__} must implement Map(function, tasks) "
+                                  "(the Executor interface, see mm_drake.campaigns.executors)")
 
     def close(self) -> None:
         """Releases the workers (a no-op where there are none)."""

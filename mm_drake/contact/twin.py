@@ -114,6 +114,9 @@ class ContactParameters:
         sinkage: the static sinkage [m] the point stiffness is chosen for.
         caster_stiffness_ratio: the casters' stiffness over the wheels'.
         effort_limits: give the twin's motors the description's effort limits.
+        joint_damping: keep the joints' viscous damping of the description (URDF
+            ``<dynamics damping>``). Off by default: the ideal model (eq. 7) has none, and the
+            comparison is meant to show what contact alone changes.
     """
 
     mu: float = 1.0
@@ -124,6 +127,7 @@ class ContactParameters:
     sinkage: float = 1e-4
     caster_stiffness_ratio: float = 1.0
     effort_limits: bool = True
+    joint_damping: bool = False
 
     def __post_init__(self):
         for name in ("mu", "caster_mu"):
@@ -308,6 +312,11 @@ class ContactTwin:
             joint = plant.GetJointByName(name, instance)
             limit = effort if (p.effort_limits and math.isfinite(effort)) else math.inf
             plant.AddJointActuator(f"{name}_motor", joint, limit)
+        if not p.joint_damping:
+            for index in plant.GetJointIndices(instance):
+                joint = plant.get_joint(index)
+                if joint.num_velocities():
+                    joint.set_default_damping_vector(np.zeros(joint.num_velocities()))
         plant.Finalize()
         self.plant = plant
         body = plant.GetBodyByName(self.root_link, instance)
