@@ -490,16 +490,18 @@ def TaskSpaceController_(T):
         def _CalcTauFloat(self, context, output):
             """The float "tau" output, the simulation's hot path: the port reads, one sum that
             finds any NaN or inf (the checked path then names it), the generated control."""
+            # The ports' vectors read through views (EvalBasicVector(...).value()): Eval copies
+            # each into a new array first, which costs more with drake >= 1.58.
             ws = self._workspace.Eval(context)
-            x = self._state_port.Eval(context).tolist()
+            x = self._state_port.EvalBasicVector(context).value().tolist()
             n, p = self._n, self._p
             if self._desired_port is None:
-                r_d = self._rd_port.Eval(context).tolist()
-                rdot_d = self._rdotd_port.Eval(context).tolist()
-                rddot_d = self._rddotd_port.Eval(context).tolist()
+                r_d = self._rd_port.EvalBasicVector(context).value().tolist()
+                rdot_d = self._rdotd_port.EvalBasicVector(context).value().tolist()
+                rddot_d = self._rddotd_port.EvalBasicVector(context).value().tolist()
                 check = sum(x) + sum(r_d) + sum(rdot_d) + sum(rddot_d)
             else:
-                d = self._desired_port.Eval(context).tolist()
+                d = self._desired_port.EvalBasicVector(context).value().tolist()
                 r_d, rdot_d, rddot_d = d[:p], d[p:2 * p], d[2 * p:]
                 check = sum(x) + sum(d)
             if not math.isfinite(check):
@@ -511,7 +513,7 @@ def TaskSpaceController_(T):
                 return self._CalcTau(context, output)  # raises, naming q
             if not math.isfinite(sum(tau)):
                 return self._CalcTau(context, output)
-            output.SetFromVector(tau)
+            output.SetFromVector(np.array(tau))  # an array: drake >= 1.58 converts tuples slowly
 
         def _CalcTau(self, context, output):
             ws = self._workspace.Eval(context)

@@ -105,9 +105,11 @@ def DesiredPostureSource_(T):
                     trajectory = self._trajectory
 
                     def Calc(context, output):
-                        # The closed form as one list, no arrays (the hot path).
+                        # The closed form as one list (the hot path), handed to Drake as
+                        # one array (drake >= 1.58 converts a list ~3x slower).
                         try:
-                            output.SetFromVector(trajectory.EvalStacked(context.get_time()))
+                            rows = trajectory.EvalStacked(context.get_time())
+                            output.SetFromVector(np.array(rows))
                         except ValueError:
                             self._Eval(context, name)  # raises, naming the port
                             raise

@@ -257,13 +257,16 @@ def MobileManipulatorPlant_(T):
             n = self._n
             ws = self._workspace.Eval(context)
             if T is float:
-                x = context.get_continuous_state_vector().CopyToVector().tolist()
-                tau = self._tau_port.Eval(context).tolist()
+                # The state's own BasicVector, read through a view (no copy before tolist).
+                x = context.get_continuous_state_vector().value().tolist()
+                tau = self._tau_port.EvalBasicVector(context).value().tolist()
                 # One sum finds any NaN or inf (inf + -inf is NaN); the exact check names them.
                 if not math.isfinite(sum(x) + sum(tau)):
                     self._CheckFinite(context, x, "state x = [q; eta]", RuntimeError)
                     self._CheckFinite(context, tau, "input tau", ValueError)
-                derivatives.SetFromVector(self._derivatives_fn(ws, x[:n], x[n:], tau))
+                # A numpy array, not the generated tuple: drake >= 1.58 converts a sequence
+                # to a vector three times slower than it takes an array.
+                derivatives.SetFromVector(np.array(self._derivatives_fn(ws, x[:n], x[n:], tau)))
                 return
             x = self._ReadState(context)
             tau = self._ReadTau(context)
@@ -283,7 +286,7 @@ def MobileManipulatorPlant_(T):
                 x = self._ReadState(context)
                 n = self._n
                 if T is float:
-                    output.SetFromVector(self._outputs_fn(x[:n], x[n:])[index])
+                    output.SetFromVector(np.array(self._outputs_fn(x[:n], x[n:])[index]))
                     return
                 q, eta = np.array(x[:n], dtype=object), np.array(x[n:], dtype=object)
                 model = self._model
@@ -299,7 +302,7 @@ def MobileManipulatorPlant_(T):
             n = self._n
             ws = self._workspace.Eval(context)
             if T is float:
-                output.SetFromVector(self._lambda_fn(ws, x[:n], x[n:], tau))
+                output.SetFromVector(np.array(self._lambda_fn(ws, x[:n], x[n:], tau)))
                 return
             output.SetFromVector(self._dynamics.CalcConstraintForce(x[:n], x[n:], tau,
                                                                     workspace=ws))
