@@ -62,6 +62,8 @@ if TYPE_CHECKING:
 
 __all__ = [
     "ControlModel",
+    "LAW_OPTIONS",
+    "MakeTaskSpaceLaw",
     "DESIRED_INPUTS",
     "LawErrors",
     "TaskSpaceControl",
@@ -144,6 +146,44 @@ def TaskSpaceControl(law: TaskSpaceLaw, dynamics: ReducedDynamics,
     if not (isinstance(kept, float) and kept == 1.0):
         scale = Select(kept < scale, kept, scale)
     return tau, e, ed, w, lam2, a, scale
+
+
+#: The keyword options of the task-space law (``MakeTaskSpaceLaw``), with their defaults.
+LAW_OPTIONS = {
+    "null_space": DEFAULT_NULL_SPACE,
+    "null_space_damping": DEFAULT_NULL_SPACE_DAMPING,
+    "manipulability_gain": DEFAULT_MANIPULABILITY_GAIN,
+    "damping": None,
+    "position_limits": None,
+    "limit_gain": DEFAULT_LIMIT_GAIN,
+    "limit_margin": DEFAULT_LIMIT_MARGIN,
+    "log_manipulability_gain": DEFAULT_LOG_MANIPULABILITY_GAIN,
+}
+
+
+def MakeTaskSpaceLaw(robot: Robot, Kp: npt.ArrayLike, Kd: npt.ArrayLike,
+                     **options) -> TaskSpaceLaw:
+    """The law of eqs. 10-11 a controller of ``robot`` runs (on :func:`ControlModel` of its
+    model), with the options of :data:`LAW_OPTIONS`; ``position_limits`` defaults, for
+    ``null_space="joint_limits"``, to the robot's joint limits (``robot.position_limits()``,
+    the URDF's) without the base's planar pose x, y, φ.
+
+    Raises:
+        ValueError: an unknown option (the message lists the valid ones), bad gains or options.
+    """
+    unknown = sorted(set(options) - set(LAW_OPTIONS))
+    if unknown:
+        raise ValueError(f"unknown control-law option(s) {unknown}; the options are "
+                         f"{sorted(LAW_OPTIONS)}")
+    options = {**LAW_OPTIONS, **options}
+    model = robot.model
+    if options["null_space"] == "joint_limits" and options["position_limits"] is None:
+        # The joints' limits: the base's planar pose (x, y, φ) on the floor is no joint.
+        lower, upper = robot.position_limits()
+        pose = list(model.base.pose_indices())
+        lower[pose], upper[pose] = -np.inf, np.inf
+        options["position_limits"] = (lower, upper)
+    return TaskSpaceLaw(ControlModel(model), Kp, Kd, **options)
 
 
 def _CheckLimits(robot, actuator_limits):
@@ -308,18 +348,12 @@ def TaskSpaceController_(T):
             self._model = model
             self._float_dynamics = _float_dynamics
             self._dynamics = _float_dynamics if T is float else _float_dynamics.ToAutoDiffXd()
-            if null_space == "joint_limits" and position_limits is None:
-                # The joints' limits: the base's planar pose (x, y, φ) on the floor is no joint.
-                lower, upper = robot.position_limits()
-                pose = list(model.base.pose_indices())
-                lower[pose], upper[pose] = -np.inf, np.inf
-                position_limits = (lower, upper)
-            self._law = TaskSpaceLaw(ControlModel(model), Kp, Kd, null_space=null_space,
-                                     null_space_damping=null_space_damping,
-                                     manipulability_gain=manipulability_gain, damping=damping,
-                                     position_limits=position_limits, limit_gain=limit_gain,
-                                     limit_margin=limit_margin,
-                                     log_manipulability_gain=log_manipulability_gain)
+            self._law = MakeTaskSpaceLaw(robot, Kp, Kd, null_space=null_space,
+                                         null_space_damping=null_space_damping,
+                                         manipulability_gain=manipulability_gain,
+                                         damping=damping, position_limits=position_limits,
+                                         limit_gain=limit_gain, limit_margin=limit_margin,
+                                         log_manipulability_gain=log_manipulability_gain)
             self._desired_input = desired_input
             self._limits = _CheckLimits(robot, actuator_limits)
             n, m = model.num_positions(), model.num_actuators()

@@ -13,7 +13,7 @@ if TYPE_CHECKING:
     from mm_drake.dynamics.multibody import MultibodyWorkspace
     from mm_drake.dynamics.reduced import ReducedDynamics
 
-__all__ = ["DeclareWorkspace", "WorkspaceEntry"]
+__all__ = ["DeclareScratch", "DeclareWorkspace", "WorkspaceEntry"]
 
 
 class WorkspaceEntry:
@@ -33,19 +33,27 @@ class WorkspaceEntry:
         return self._system.get_cache_entry(self._index).Eval(context)
 
 
-def DeclareWorkspace(system: LeafSystem_, dynamics: ReducedDynamics) -> WorkspaceEntry:
-    """Declares, on a LeafSystem, a cache entry holding a workspace of ``dynamics`` (a
-    ``ReducedDynamics``: a MultibodyPlant context of its own) in each of the system's Contexts:
-    the per-context scratch of the dynamics' evaluations. Returns a :class:`WorkspaceEntry`
-    (``entry.Eval(context)`` is the workspace). Cloning a Context makes a fresh workspace."""
+def DeclareScratch(system: LeafSystem_, description: str, create) -> WorkspaceEntry:
+    """Declares, on a LeafSystem, a cache entry holding ``create()`` in each of the system's
+    Contexts (scratch that no evaluation in another Context may see, e.g. a solver's warm
+    start). The value must make a fresh one when copied (Drake copies it when it clones a
+    Context). Returns a :class:`WorkspaceEntry`."""
     def Allocate():
-        return AbstractValue.Make(dynamics.CreateWorkspace())
+        return AbstractValue.Make(create())
 
     def Calc(context, value):
         pass  # Nothing to compute: the value is scratch, allocated per context.
 
     entry = system.DeclareCacheEntry(
-        description="multibody workspace",
+        description=description,
         value_producer=ValueProducer(allocate=Allocate, calc=Calc),
         prerequisites_of_calc={system.nothing_ticket()})
     return WorkspaceEntry(system, entry.cache_index())
+
+
+def DeclareWorkspace(system: LeafSystem_, dynamics: ReducedDynamics) -> WorkspaceEntry:
+    """Declares, on a LeafSystem, a cache entry holding a workspace of ``dynamics`` (a
+    ``ReducedDynamics``: a MultibodyPlant context of its own) in each of the system's Contexts:
+    the per-context scratch of the dynamics' evaluations. Returns a :class:`WorkspaceEntry`
+    (``entry.Eval(context)`` is the workspace). Cloning a Context makes a fresh workspace."""
+    return DeclareScratch(system, "multibody workspace", dynamics.CreateWorkspace)
