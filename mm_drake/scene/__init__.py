@@ -3,6 +3,12 @@ the robot's collision geometry with substitutes for the meshes Drake cannot use
 (``collision.py``), and signed distances between the robot and the scene with their Jacobians
 (``distance.py``)."""
 
+from mm_drake.scene.collision import (
+    LinkShape,
+    ReadColladaVertices,
+    RobotCollisionGeometry,
+    SphereCover,
+)
 from mm_drake.scene.scene import (
     Box,
     Capsule,
@@ -14,5 +20,6 @@ from mm_drake.scene.scene import (
     Sphere,
 )
 
-__all__ = ["Box", "Capsule", "Cylinder", "LoadScene", "MeshObstacle", "Scene", "SceneGeometry",
-           "Sphere"]
+__all__ = ["Box", "Capsule", "Cylinder", "LinkShape", "LoadScene", "MeshObstacle",
+           "ReadColladaVertices", "RobotCollisionGeometry", "Scene", "SceneGeometry", "Sphere",
+           "SphereCover"]
