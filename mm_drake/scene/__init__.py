@@ -9,6 +9,7 @@ from mm_drake.scene.collision import (
     RobotCollisionGeometry,
     SphereCover,
 )
+from mm_drake.scene.distance import DistanceQuery, DistanceResult
 from mm_drake.scene.scene import (
     Box,
     Capsule,
@@ -20,6 +21,6 @@ from mm_drake.scene.scene import (
     Sphere,
 )
 
-__all__ = ["Box", "Capsule", "Cylinder", "LinkShape", "LoadScene", "MeshObstacle",
-           "ReadColladaVertices", "RobotCollisionGeometry", "Scene", "SceneGeometry", "Sphere",
-           "SphereCover"]
+__all__ = ["Box", "Capsule", "Cylinder", "DistanceQuery", "DistanceResult", "LinkShape",
+           "LoadScene", "MeshObstacle", "ReadColladaVertices", "RobotCollisionGeometry", "Scene",
+           "SceneGeometry", "Sphere", "SphereCover"]
