@@ -27,6 +27,14 @@ What the twin is (frames: W world, B the root link of the base, Wh a wheel):
   "lagged"). SAP's ``sap_near_rigid_threshold`` is 0 by default: at its Drake default (1) SAP
   softens near-rigid contact in proportion to the time step, which sinks the wheels and shrinks
   their rolling radius (2.8 mm at 10 ms);
+- with a ``scene`` (:class:`~mm_drake.scene.scene.Scene`), its obstacles too, as stiff as the
+  floor (friction μ_floor), and the robot's collision geometry
+  (:class:`~mm_drake.scene.collision.RobotCollisionGeometry`, default its convex-hull
+  substitutes) on every link but the wheels and casters (the root link keeps its shapes),
+  with the wheels' stiffness and μ: those shapes touch only the obstacles (filtered against the
+  floor and the robot's own shapes), so a robot that runs into an obstacle feels it.
+  :meth:`ContactTwin.ObstacleContactForce` and the monitor's ``obstacle_force`` port give the
+  total force of the obstacles on the robot. Without a scene the twin is as before;
 - output ports computed from the current state (``use_sampled_output_ports`` off), so the state
   written into a context before a run is what the controller and the loggers see at t = 0;
 - one joint actuator per entry of τ (wheel motors, arm joints), in τ's order, with the
@@ -52,7 +60,14 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
-from pydrake.geometry import AddContactMaterial, Box, ProximityProperties, Sphere
+from pydrake.geometry import (
+    AddContactMaterial,
+    Box,
+    CollisionFilterDeclaration,
+    GeometrySet,
+    ProximityProperties,
+    Sphere,
+)
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import (
@@ -64,6 +79,8 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from mm_drake.robots.meshes import MeshcatVisualUrdf
 from mm_drake.robots.robot import Robot
+from mm_drake.scene.collision import RobotCollisionGeometry
+from mm_drake.scene.scene import Scene
 from mm_drake.validation import NonNegative, Positive
 from mm_drake.wheels.base import DifferentialDriveWheelBase
 
@@ -214,10 +231,17 @@ class ContactTwin:
             ``Tiago(wheel_level=True)``, ``FromUrdf(..., wheel_level=True)``).
         parameters: a :class:`ContactParameters` (default μ = 1, 1 ms, SAP).
 
+        scene: obstacles the robot can run into (see the module docstring); None: the floor
+            only.
+        collision: the robot's collision geometry against the scene (default
+            ``RobotCollisionGeometry(robot)``); only with a scene.
+
     Raises ValueError for a robot that is not wheel level or gives no free-base description.
     """
 
-    def __init__(self, robot: Robot, parameters: ContactParameters | None = None) -> None:
+    def __init__(self, robot: Robot, parameters: ContactParameters | None = None,
+                 scene: Scene | None = None,
+                 collision: RobotCollisionGeometry | None = None) -> None:
         if not isinstance(robot, Robot):
             raise ValueError(f"robot must be an mm_drake Robot; got {type(robot).__name__}")
         base = robot.model.base
@@ -257,6 +281,18 @@ class ContactTwin:
         self.actuated_joints = tuple(self.actuated_joints)
         self.limits = robot.ActuatorLimits()
         self.plant = None
+        if scene is not None and not isinstance(scene, Scene):
+            raise ValueError(f"scene must be an mm_drake.scene.Scene or None; got "
+                             f"{type(scene).__name__}")
+        if collision is not None and scene is None:
+            raise ValueError("collision is the robot's geometry against a scene; give a scene")
+        if collision is not None and (not isinstance(collision, RobotCollisionGeometry)
+                                      or collision.robot is not robot):
+            raise ValueError("collision must be a RobotCollisionGeometry of this robot")
+        self.scene = scene
+        self.collision = collision if collision is not None or scene is None \
+            else RobotCollisionGeometry(robot)
+        self.obstacle_geometry_ids: dict = {}
 
     # ---- the plant ------------------------------------------------------------------------
     def AddToBuilder(self, builder: DiagramBuilder) -> tuple[MultibodyPlant, SceneGraph]:
@@ -296,18 +332,32 @@ class ContactTwin:
         X_WFloor = RigidTransform([0.0, 0.0, -0.5 * _FLOOR_SIZE[2]])
         # Drake puts two stiffnesses in series: a floor 10⁴ times stiffer leaves each
         # geometry's own (and the dissipation, weighted by the other's stiffness, its own).
-        plant.RegisterCollisionGeometry(plant.world_body(), X_WFloor, Box(*_FLOOR_SIZE),
-                                        "floor", Properties(_FLOOR_STIFFNESS_RATIO * k,
-                                                            _FLOOR_MU))
+        floor_id = plant.RegisterCollisionGeometry(
+            plant.world_body(), X_WFloor, Box(*_FLOOR_SIZE), "floor",
+            Properties(_FLOOR_STIFFNESS_RATIO * k, _FLOOR_MU))
         plant.RegisterVisualGeometry(plant.world_body(), X_WFloor, Box(*_FLOOR_SIZE), "floor",
                                      np.array([0.85, 0.85, 0.8, 1.0]))
+        sphere_ids = []
         for sphere in self.spheres:
             body = plant.GetBodyByName(sphere.link, instance)
             mu = _AgainstFloor(p.mu if sphere.is_wheel else p.caster_mu)
             stiffness = k if sphere.is_wheel else k * p.caster_stiffness_ratio
-            plant.RegisterCollisionGeometry(body, RigidTransform(sphere.xyz),
-                                            Sphere(sphere.radius),
-                                            f"{sphere.link}_contact", Properties(stiffness, mu))
+            sphere_ids.append(plant.RegisterCollisionGeometry(
+                body, RigidTransform(sphere.xyz), Sphere(sphere.radius),
+                f"{sphere.link}_contact", Properties(stiffness, mu)))
+        robot_ids = {}
+        if self.scene is not None:
+            scene_ids = self.scene.AddToPlant(
+                plant, contact=Properties(_FLOOR_STIFFNESS_RATIO * k, _FLOOR_MU))
+            self.obstacle_geometry_ids = dict(scene_ids.collision)
+            present = {plant.get_body(i).name() for i in plant.GetBodyIndices(instance)}
+            # Not the wheels and casters, which touch the floor through their spheres (the
+            # root link keeps its shapes, whatever spheres it carries).
+            touching = {s.link for s in self.spheres} - {self.root_link}
+            links = [link for link in self.collision.links
+                     if link in present and link not in touching]
+            robot_ids = self.collision.AddToPlant(plant, instance, links=links,
+                                                  properties=Properties(k, _AgainstFloor(p.mu)))
         for name, effort in zip(self.actuated_joints, self.limits.effort):
             joint = plant.GetJointByName(name, instance)
             limit = effort if (p.effort_limits and math.isfinite(effort)) else math.inf
@@ -318,6 +368,15 @@ class ContactTwin:
                 if joint.num_velocities():
                     joint.set_default_damping_vector(np.zeros(joint.num_velocities()))
         plant.Finalize()
+        if robot_ids:
+            # The robot's shapes touch only the obstacles: not the floor, not each other nor
+            # the contact spheres.
+            shapes = GeometrySet(list(robot_ids))
+            scene_graph.collision_filter_manager().Apply(
+                CollisionFilterDeclaration()
+                .ExcludeBetween(shapes, GeometrySet([floor_id]))
+                .ExcludeWithin(GeometrySet(list(robot_ids) + sphere_ids)))
+        self.robot_geometry_ids = dict(robot_ids)
         self.plant = plant
         body = plant.GetBodyByName(self.root_link, instance)
         if not body.is_floating_base_body():
@@ -365,6 +424,21 @@ class ContactTwin:
         """The system that reports each wheel's slip and contact force (see
         :class:`WheelContactMonitor`)."""
         return WheelContactMonitor(self)
+
+    def ObstacleContactForce(self, contact_results) -> np.ndarray:
+        """The total force [N] (3,) in W that the scene's obstacles exert on the robot, from
+        the plant's ``ContactResults`` (zero without a scene or contact)."""
+        obstacles = {int(i.get_value()) for i in self.obstacle_geometry_ids.values()}
+        total = np.zeros(3)
+        for k in range(contact_results.num_point_pair_contacts()):
+            info = contact_results.point_pair_contact_info(k)
+            pair = info.point_pair()
+            # contact_force() is the force on body B, applied at the contact point.
+            if pair.id_A.get_value() in obstacles:
+                total += info.contact_force()
+            elif pair.id_B.get_value() in obstacles:
+                total -= info.contact_force()
+        return total
 
 
 def _Yaw(R):
@@ -424,6 +498,7 @@ class WheelContactMonitor(LeafSystem):
         - contact_results
         output_ports:
         - wheels
+        - obstacle_force (with a scene)
 
     Output ``wheels``: for the left then the right wheel (:data:`MONITOR_FIELDS`), in the
     base's heading frame (x_B forward along the floor, y_B to the left):
@@ -436,6 +511,10 @@ class WheelContactMonitor(LeafSystem):
       model's traction λ_i); ``force_normal`` [N]: along the world's z.
 
     Then the casters' total normal force [N] (one entry).
+
+    With a scene, output ``obstacle_force``: the total force [N] (3,) in W of the obstacles on
+    the robot (:meth:`ContactTwin.ObstacleContactForce`); contacts with obstacles are not in
+    ``wheels``.
     """
 
     def __init__(self, twin: ContactTwin) -> None:
@@ -455,6 +534,14 @@ class WheelContactMonitor(LeafSystem):
             "contact_results", plant.get_contact_results_output_port().Allocate())
         self.DeclareVectorOutputPort("wheels", BasicVector(2 * len(MONITOR_FIELDS) + 1),
                                      self._Calc)
+        self._twin = twin
+        self._obstacles = {int(i.get_value()) for i in twin.obstacle_geometry_ids.values()}
+        if twin.scene is not None:
+            self.DeclareVectorOutputPort("obstacle_force", BasicVector(3),
+                                         self._CalcObstacleForce)
+
+    def _CalcObstacleForce(self, context, output):
+        output.SetFromVector(self._twin.ObstacleContactForce(self._contacts.Eval(context)))
 
     def _Calc(self, context, output):
         poses = self._poses.Eval(context)
@@ -468,6 +555,9 @@ class WheelContactMonitor(LeafSystem):
         caster_normal = 0.0
         for k in range(contacts.num_point_pair_contacts()):
             info = contacts.point_pair_contact_info(k)
+            if self._obstacles and (info.point_pair().id_A.get_value() in self._obstacles or
+                                    info.point_pair().id_B.get_value() in self._obstacles):
+                continue  # an obstacle's: the obstacle_force port
             a, b = int(info.bodyA_index()), int(info.bodyB_index())
             # contact_force() is the force on body B, applied at the contact point.
             if b in forces:
