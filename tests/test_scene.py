@@ -10,7 +10,7 @@ import pickle
 
 import numpy as np
 import pytest
-from pydrake.geometry import Role
+from pydrake.geometry import GeometrySet, Role
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.multibody.tree import SpatialInertia
@@ -293,3 +293,28 @@ def test_add_to_plant_refuses_a_finalized_plant_or_no_scene_graph(table_scene):
     plant.Finalize()
     with pytest.raises(ValueError, match="not finalized"):
         table_scene.AddToPlant(plant)
+
+
+def test_meshcat_animation_draws_the_scene(robot, table_scene):
+    from pydrake.geometry import SceneGraph
+
+    from mm_drake.analysis.visualization import RecordMeshcatAnimation, VisualPlant
+
+    scene_graph = SceneGraph()
+    plant = VisualPlant(robot, scene_graph, table_scene)
+    inspector = scene_graph.model_inspector()
+    names = {inspector.GetName(i) for i in inspector.GetGeometryIds(
+        GeometrySet(inspector.GetAllFrameIds()), Role.kIllustration)}
+    assert {f"table/{name}" for name in table_scene.names} <= names
+    assert plant.num_positions() == robot.model.num_positions()
+    with pytest.raises(ValueError, match="scene must be an mm_drake.scene.Scene"):
+        VisualPlant(robot, SceneGraph(), "table")
+    times = np.linspace(0.0, 0.5, 3)
+    meshcat, html = RecordMeshcatAnimation(times, np.zeros((3, 5)), robot=robot,
+                                           scene=table_scene, frames_per_second=8.0)
+    try:
+        for name in table_scene.names:
+            assert meshcat.HasPath(f"/drake/visualizer/table/{name}")
+        assert len(html) > 100_000
+    finally:
+        del meshcat

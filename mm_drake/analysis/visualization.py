@@ -58,6 +58,7 @@ if TYPE_CHECKING:
     from pydrake.systems.framework import System
 
     from mm_drake.robots.robot import Robot
+    from mm_drake.scene.scene import Scene
 
 __all__ = [
     "AddPositionsSource",
@@ -568,16 +569,24 @@ def _MakeMeshcat():
     return Meshcat(MeshcatParams(host="localhost"))
 
 
-def VisualPlant(robot: Robot, scene_graph: SceneGraph) -> MultibodyPlant:
+def VisualPlant(robot: Robot, scene_graph: SceneGraph, scene: Scene | None = None
+                ) -> MultibodyPlant:
     """The robot's continuous plant, its description's geometry registered with
-    ``scene_graph``, finalized: only its kinematics are used (it is not added to a diagram)."""
+    ``scene_graph`` (and, given a ``scene``, the obstacles' visual geometry, fixed in the
+    world), finalized: only its kinematics are used (it is not added to a diagram)."""
     from mm_drake.robots.robot import Robot
+    from mm_drake.scene.scene import Scene
 
     if not isinstance(robot, Robot):
         raise ValueError(f"robot must be an mm_drake Robot; got {type(robot).__name__}")
+    if scene is not None and not isinstance(scene, Scene):
+        raise ValueError(f"scene must be an mm_drake.scene.Scene or None; got "
+                         f"{type(scene).__name__}")
     plant = MultibodyPlant(time_step=0.0)
     plant.RegisterAsSourceForSceneGraph(scene_graph)
     robot.AddToPlant(plant)
+    if scene is not None:
+        scene.AddToPlant(plant, collision=False, visual=True)
     plant.Finalize()
     return plant
 
@@ -680,6 +689,7 @@ def RecordMeshcatAnimation(
     meshcat: Meshcat | None = None,
     frames_per_second: float = 64.0,
     camera_pose: npt.ArrayLike | None = None,
+    scene: Scene | None = None,
 ) -> tuple[Meshcat, str]:
     """Records a 3-D animation of the robot following q(t) in Meshcat.
 
@@ -706,6 +716,8 @@ def RecordMeshcatAnimation(
         frames_per_second: the recording's rate (also the visualizer's publish rate).
         camera_pose: None to look at the whole motion from above and behind, or a pair
             (p_WC camera position, p_WT target) in W.
+        scene: an ``mm_drake.scene.Scene`` whose obstacles are drawn (fixed in the world), or
+            None.
 
     Returns:
         (meshcat, html): the Meshcat instance, holding the animation (the caller owns it: drop
@@ -738,7 +750,7 @@ def RecordMeshcatAnimation(
 
     builder = DiagramBuilder()
     scene_graph = builder.AddSystem(SceneGraph())
-    plant = VisualPlant(robot, scene_graph)
+    plant = VisualPlant(robot, scene_graph, scene)
     Q_model = _CheckSamples(q_samples, t.size, robot.model.num_positions())
     Q = np.zeros((Q_model.shape[0], plant.num_positions()))
     Q[:, robot.PlantPositionOrder(plant)] = Q_model

@@ -33,6 +33,7 @@ if TYPE_CHECKING:
     import numpy.typing as npt
 
     from mm_drake.contact.compare import PhysicsComparison
+    from mm_drake.scene.scene import Scene
 
 __all__ = ["RecordComparisonAnimation", "SaveComparisonAnimationHtml"]
 
@@ -53,10 +54,12 @@ def _Quaternion(plant_positions, start):
 def RecordComparisonAnimation(comparison: PhysicsComparison, *,
                               offset: npt.ArrayLike | None = None,
                               meshcat: Meshcat | None = None,
-                              frames_per_second: float = 32.0) -> tuple[Meshcat, str]:
+                              frames_per_second: float = 32.0,
+                              scene: Scene | None = None) -> tuple[Meshcat, str]:
     """(meshcat, html): the animation of the module docstring. ``offset`` (3-vector, m; default
     3 m to the side of the circle's width) shifts the twin; ``meshcat`` an existing Meshcat
-    (None: a new one on localhost, the caller's to delete)."""
+    (None: a new one on localhost, the caller's to delete); ``scene`` obstacles drawn at the
+    ideal robot (an ``mm_drake.scene.Scene``, or None)."""
     robot = comparison.robot
     ideal, contact = comparison.ideal, comparison.contact
     if contact.plant_positions is None:
@@ -73,7 +76,7 @@ def RecordComparisonAnimation(comparison: PhysicsComparison, *,
     builder = DiagramBuilder()
     scene_graph = builder.AddSystem(SceneGraph())
     # The ideal robot: its own description and position order.
-    plant_i = VisualPlant(robot, scene_graph)
+    plant_i = VisualPlant(robot, scene_graph, scene)
     Qi = np.zeros((len(ii), plant_i.num_positions()))
     Qi[:, robot.PlantPositionOrder(plant_i)] = ideal.q[ii]
     # The twin: its free-base description, shifted by the offset (its free body's position).
