@@ -331,6 +331,27 @@ def test_pairs_filters_and_influence(tiago):
     assert seen_self > 0
 
 
+def test_closest_pair_per_link(tiago, table):
+    collision = RobotCollisionGeometry(tiago, "spheres")
+    every = DistanceQuery(tiago, table, collision=collision, influence_distance=0.3)
+    closest = DistanceQuery(tiago, table, collision=collision, influence_distance=0.3,
+                            closest_per_link=True)
+    rng = np.random.default_rng(15)
+    for _ in range(5):
+        q, qdot = _TiagoQ(tiago, rng), rng.normal(size=11)
+        full, short = every.Calc(q, qdot), closest.Calc(q, qdot)
+        keys = list(zip(short.links, short.others))
+        assert len(set(keys)) == len(keys) and set(keys) == set(zip(full.links, full.others))
+        for i, key in enumerate(keys):
+            rows = [j for j, other in enumerate(zip(full.links, full.others)) if other == key]
+            j = min(rows, key=lambda j: full.distance[j])
+            assert short.names[i] == full.names[j]
+            for field in ("distance", "p_WCa", "p_WCb", "nhat_W", "Jd", "Jd_dot_qdot"):
+                np.testing.assert_array_equal(getattr(short, field)[i], getattr(full, field)[j])
+    with pytest.raises(ValueError, match="closest_per_link must be True or False"):
+        DistanceQuery(tiago, table, closest_per_link="yes")
+
+
 def test_velocities_are_qdot_in_the_query_plant(tiago):
     query = DistanceQuery(tiago, Scene(()))
     plant = query.plant

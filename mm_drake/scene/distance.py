@@ -152,6 +152,10 @@ class DistanceQuery:
             substitutes, ``RobotCollisionGeometry(robot)``).
         ignored_pairs: (link, obstacle) pairs never reported; the link ``"*"`` stands for
             every link (e.g. ``("*", "floor")``: the scene's floor is ignored).
+        closest_per_link: report, of a link's shapes (a sphere cover's spheres, a torso's
+            boxes), only the closest pair to each obstacle (and to the other link of a self
+            pair), computing Jacobians for those alone: fewer rows, at the price of a row whose
+            witness shape can switch from one call to the next.
 
     Raises:
         ValueError: a bad argument (naming it and what is expected): an unknown link or
@@ -164,7 +168,8 @@ class DistanceQuery:
                  self_collision_pairs: Sequence[tuple[str, str]] = (),
                  influence_distance: float = 0.3,
                  collision: RobotCollisionGeometry | None = None,
-                 ignored_pairs: Sequence[tuple[str, str]] = ()) -> None:
+                 ignored_pairs: Sequence[tuple[str, str]] = (),
+                 closest_per_link: bool = False) -> None:
         if not isinstance(robot, Robot):
             raise ValueError(f"robot must be an mm_drake Robot; got {type(robot).__name__}")
         if not isinstance(scene, Scene):
@@ -205,6 +210,9 @@ class DistanceQuery:
                                  f"{obstacle!r}; its obstacles: {list(scene.names)}")
         self.self_collision_pairs = tuple(self_pairs)
         self.ignored_pairs = tuple(ignored)
+        if not isinstance(closest_per_link, bool):
+            raise ValueError(f"closest_per_link must be True or False; got {closest_per_link!r}")
+        self.closest_per_link = closest_per_link
         self._Build()
 
     # ---- building ------------------------------------------------------------------------------
@@ -259,7 +267,6 @@ class DistanceQuery:
         self._x = np.zeros(plant.num_positions() + plant.num_velocities())
         self._sides = {}
         self._side_list = []
-        self._link_of: dict[str, str] = {}
 
         def Add(label, body, X, geometry_id, link):
             side = _Side(label, link, body, None if body is None else body.body_frame(),
@@ -278,13 +285,9 @@ class DistanceQuery:
             # A plant's geometry is posed in its body's frame.
             Add(label, plant.GetBodyByName(link, instance),
                 inspector.GetPoseInFrame(geometry_id), geometry_id, link)
-            self._link_of[label] = link
         for name, geometry_id in scene_ids.collision.items():
             # Anchored geometry is posed in the world frame.
             Add(name, None, inspector.GetPoseInFrame(geometry_id), geometry_id, name)
-        self._frame_list = [side.frame for side in self._side_list]
-        self._R_BG = np.array([side.R_BG for side in self._side_list]).reshape(-1, 3, 3)
-        self._p_BG = np.array([side.p_BG for side in self._side_list]).reshape(-1, 3)
         empty = np.empty((0, 3))
         self._empty = DistanceResult((), (), (), np.empty(0), empty, empty.copy(),
                                      empty.copy(), np.empty((0, self._n)), np.empty(0),
@@ -364,67 +367,59 @@ class DistanceQuery:
         plant, context = self._plant, self._plant_context
         query = self._query_port.Eval(context)
         pairs = query.ComputeSignedDistancePairwiseClosestPoints(self.influence_distance)
+        sides, first, world = self._sides, self._self_first, self._world
+        if self.closest_per_link and len(pairs) > 1:
+            # The closest pair of shapes of each (link, obstacle) or self pair.
+            best = {}
+            for pair in pairs:
+                a, b = sides[pair.id_A.get_value()].link, sides[pair.id_B.get_value()].link
+                key = (a, b) if a <= b else (b, a)
+                kept = best.get(key)
+                if kept is None or pair.distance < kept.distance:
+                    best[key] = pair
+            pairs = list(best.values())
         count = len(pairs)
         if count == 0:
             return self._empty
         names, links, others = [], [], []
-        side_a, side_b, p_GA, p_GB, n_raw = [], [], [], [], []
-        sign = np.ones(count)
         distance = np.empty(count)
-        sides, first = self._sides, self._self_first
-        self_pairs = []
+        nhat = np.empty((count, 3))
+        p_WCa = np.empty((count, 3))
+        p_WCb = np.empty((count, 3))
+        Jd = np.empty((count, self._nq))
+        bias = np.empty(count)
+        is_self = np.zeros(count, dtype=bool)
+        Jacobian = plant.CalcJacobianTranslationalVelocity
+        Bias = plant.CalcBiasTranslationalAcceleration
         for k, pair in enumerate(pairs):
             A, B = sides[pair.id_A.get_value()], sides[pair.id_B.get_value()]
-            pa, pb = pair.p_ACa, pair.p_BCb
+            pa, pb, n, d = pair.p_ACa, pair.p_BCb, pair.nhat_BA_W, pair.distance
             if A.body is None or (B.body is not None and
                                   first[(A.link, B.link)] == B.link):
-                A, B, pa, pb = B, A, pb, pa
-                sign[k] = -1.0
-            if B.body is not None:
-                self_pairs.append(k)
+                A, B, pa, pb, n = B, A, pb, pa, -n
             names.append(A.label + "|" + B.label)
             links.append(A.link)
             others.append(B.link)
-            side_a.append(A.index)
-            side_b.append(B.index)
-            p_GA.append(pa)
-            p_GB.append(pb)
-            n_raw.append(pair.nhat_BA_W)
-            distance[k] = pair.distance
-        nhat = np.array(n_raw) * sign[:, None]
-        # X_BG of each side (an obstacle's is X_WG: anchored geometry).
-        ia, ib = np.array(side_a), np.array(side_b)
-        p_BCa = np.einsum("nij,nj->ni", self._R_BG[ia], np.array(p_GA)) + self._p_BG[ia]
-        p_BCb = np.einsum("nij,nj->ni", self._R_BG[ib], np.array(p_GB)) + self._p_BG[ib]
-        p_WCb = p_BCb
-        is_self = np.zeros(count, dtype=bool)
-        if self_pairs:
-            p_WCb = p_BCb.copy()
-            for k in self_pairs:
+            distance[k] = d
+            nhat[k] = n
+            # The witness points in their bodies' frames (an obstacle's X_BG is X_WG: anchored
+            # geometry), and as body points their Jacobians and bias accelerations.
+            p_BCa = A.R_BG @ pa + A.p_BG
+            J = Jacobian(context, _KV, A.frame, p_BCa, world, world)
+            a = Bias(context, _KV, A.frame, p_BCa, world, world)[:, 0]
+            p_BCb = B.R_BG @ pb + B.p_BG
+            if B.body is None:
+                p_WCb[k] = p_BCb
+            else:
                 is_self[k] = True
-                B = self._side_list[side_b[k]]
-                p_WCb[k] = query.GetPoseInWorld(B.geometry_id).multiply(p_GB[k])
+                p_WCb[k] = query.GetPoseInWorld(B.geometry_id).multiply(pb)
+                J = J - Jacobian(context, _KV, B.frame, p_BCb, world, world)
+                a = a - Bias(context, _KV, B.frame, p_BCb, world, world)[:, 0]
+            Jd[k] = n @ J
+            bias[k] = n @ a
         # d n̂ = p_WCa − p_WCb (Drake's witness points and normal; see the docstring).
-        p_WCa = p_WCb + distance[:, None] * nhat
-        # Each witness point's Jacobian and bias acceleration as a point of its body.
-        plant, world, nv = self._plant, self._world, self._nq
-        J = np.empty((count, 3, nv))
-        a_bias = np.empty((count, 3))
-        frames = self._frame_list
-        for k in range(count):
-            frame = frames[side_a[k]]
-            J[k] = plant.CalcJacobianTranslationalVelocity(context, _KV, frame, p_BCa[k],
-                                                           world, world)
-            a_bias[k] = plant.CalcBiasTranslationalAcceleration(context, _KV, frame, p_BCa[k],
-                                                                world, world)[:, 0]
-        for k in self_pairs:
-            frame = frames[side_b[k]]
-            J[k] -= plant.CalcJacobianTranslationalVelocity(context, _KV, frame, p_BCb[k],
-                                                            world, world)
-            a_bias[k] -= plant.CalcBiasTranslationalAcceleration(context, _KV, frame, p_BCb[k],
-                                                                 world, world)[:, 0]
-        Jd = np.einsum("ni,nik->nk", nhat, J)
-        bias = np.einsum("ni,ni->n", nhat, a_bias)
+        np.multiply(distance[:, None], nhat, out=p_WCa)
+        p_WCa += p_WCb
         return DistanceResult(tuple(names), tuple(links), tuple(others), distance, p_WCa,
                               p_WCb, nhat, Jd[:, self._order], bias, is_self)
 
