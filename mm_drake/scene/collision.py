@@ -11,8 +11,9 @@ says, per link, which shapes stand for it, from the robot's description:
   vertices: an STL's vertices (:func:`~mm_drake.robots.meshes.ReadStl`), a Collada file's
   (:func:`ReadColladaVertices`: the vertices its triangles use, through its nodes' transforms
   and its unit), Drake's own reading for ``.obj``/``.gltf``/``.vtk``; each times the URDF's
-  ``scale``. The hull (computed by Drake, ``Convex.GetConvexHull``) is written as an ``.obj``
-  in a cache folder and registered as a Drake ``Convex``. A hull covers the mesh, so distances
+  ``scale``. They are registered as a Drake ``Convex`` made from those points in memory (Drake
+  computes the hull: ``Convex.GetConvexHull``; no file is written). A hull covers the mesh, so
+  distances
   to it are never larger than to the mesh; where the mesh is concave the hull is larger (a
   gripper's open jaws become a solid block);
 - ``substitute="spheres"``: every shape but a sphere (meshes and the URDF's boxes, cylinders
@@ -51,9 +52,7 @@ Jacobians against primitive obstacles.
 
 from __future__ import annotations
 
-import hashlib
 import os
-import tempfile
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -298,42 +297,6 @@ def ReadMeshVertices(path: str | os.PathLike[str]) -> np.ndarray:
                      f"{list(_OWN_MESHES + _DRAKE_MESHES)}")
 
 
-# ---- the hull files ------------------------------------------------------------------------------
-def _HullFolder() -> Path:
-    from mm_drake.codegen.compiled import _CacheDir
-
-    return _CacheDir().parent / "collision"
-
-
-def _WriteHullObj(points: np.ndarray, label: str, folder: Path | None) -> tuple[Path, int]:
-    """(path, number of hull vertices): the convex hull of ``points`` (Drake's) as an .obj in
-    ``folder``, named by a hash of the points (written once, atomically)."""
-    points = np.ascontiguousarray(points, dtype=np.float64)
-    hull = drake_geometry.Convex(points.T.copy(), label).GetConvexHull()
-    digest = hashlib.sha256(points.tobytes()).hexdigest()[:16]
-    stem = "".join(c if c.isalnum() or c in "-_" else "_" for c in label)[:60]
-    folder = Path(folder) if folder is not None else _HullFolder()
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-    except OSError:
-        folder = Path(tempfile.gettempdir()) / "mm_drake_collision"
-        folder.mkdir(parents=True, exist_ok=True)
-    out = folder / f"{stem}_{digest}.obj"
-    if not out.is_file():
-        lines = [f"# convex hull of {label}, written by mm_drake"]
-        lines += ["v {!r} {!r} {!r}".format(*hull.vertex(i).tolist())
-                  for i in range(hull.num_vertices())]
-        for f in range(hull.num_faces()):
-            face = hull.element(f)
-            lines.append("f " + " ".join(str(face.vertex(k) + 1)
-                                         for k in range(face.num_vertices())))
-        fd, tmp = tempfile.mkstemp(dir=folder, suffix=".obj.tmp")
-        with os.fdopen(fd, "w") as file:
-            file.write("\n".join(lines) + "\n")
-        os.replace(tmp, out)
-    return out, hull.num_vertices()
-
-
 # ---- sphere covers ----------------------------------------------------------------------------
 def _Slab(V: np.ndarray, u: np.ndarray, a: float, b: float) -> np.ndarray:
     """Points whose convex hull is conv(V) ∩ {a ≤ u·x ≤ b}: the points of V in the slab and
@@ -476,8 +439,6 @@ class RobotCollisionGeometry:
             "convex_hull"}`` with ``substitute="spheres"``).
         visual_fallback: a link with no ``<collision>`` at all takes its visual geometry.
         max_spheres: the most spheres covering one shape (``"spheres"``).
-        cache_dir: where the hulls' .obj files go (default: the user's cache folder,
-            ``MM_DRAKE_CACHE_DIR`` if set, sub-folder ``collision``).
 
     Raises:
         ValueError: a robot that is not a Robot, an unknown substitute, an override for a link
@@ -487,8 +448,7 @@ class RobotCollisionGeometry:
 
     def __init__(self, robot: Robot, substitute: str = CONVEX_HULL,
                  overrides: Mapping[str, object] | None = None, *,
-                 visual_fallback: bool = False, max_spheres: int = MAX_SPHERES,
-                 cache_dir: str | os.PathLike[str] | None = None) -> None:
+                 visual_fallback: bool = False, max_spheres: int = MAX_SPHERES) -> None:
         if not isinstance(robot, Robot):
             raise ValueError(f"robot must be an mm_drake Robot; got {type(robot).__name__}")
         if substitute not in SUBSTITUTES:
@@ -500,7 +460,6 @@ class RobotCollisionGeometry:
         self.substitute = substitute
         self.max_spheres = max_spheres
         self.visual_fallback = bool(visual_fallback)
-        self._cache_dir = None if cache_dir is None else Path(cache_dir)
         description = robot.Description()
         self.link_names = tuple(name for name in description.links if name != "world")
         overrides = dict(overrides or {})
@@ -601,8 +560,9 @@ class RobotCollisionGeometry:
         if spheres:
             return self._Cover(link, name, X_LG, SphereCover(points, self.max_spheres),
                                f"{path.name} ({what}{why})")
-        obj, count = _WriteHullObj(points, f"{link}_{path.stem}", self._cache_dir)
-        return [LinkShape(link, name, drake_geometry.Convex(obj), X_LG,
+        shape = drake_geometry.Convex(np.ascontiguousarray(points.T), f"{link} {path.name}")
+        count = shape.GetConvexHull().num_vertices()
+        return [LinkShape(link, name, shape, X_LG,
                           f"convex hull ({count} vertices) of {path.name} ({what}{why})")]
 
     @staticmethod
