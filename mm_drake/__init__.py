@@ -114,6 +114,17 @@ _EXPORTS = {
     "RampedPoseCircle": "mm_drake.contact.scenarios",
     "WriteComparisonFigures": "mm_drake.contact.plots",
     "SaveComparisonAnimationHtml": "mm_drake.contact.visualization",
+    # the scene: obstacles, the robot's collision geometry, signed distances
+    "Scene": "mm_drake.scene.scene",
+    "LoadScene": "mm_drake.scene.scene",
+    "Box": "mm_drake.scene.scene",
+    "Cylinder": "mm_drake.scene.scene",
+    "Capsule": "mm_drake.scene.scene",
+    "Sphere": "mm_drake.scene.scene",
+    "MeshObstacle": "mm_drake.scene.scene",
+    "RobotCollisionGeometry": "mm_drake.scene.collision",
+    "DistanceQuery": "mm_drake.scene.distance",
+    "DistanceResult": "mm_drake.scene.distance",
     # generated code
     "GeneratedSources": "mm_drake.codegen",
     "WriteGeneratedSources": "mm_drake.codegen",
