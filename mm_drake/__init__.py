@@ -37,6 +37,11 @@ _EXPORTS = {
     "LoadRobotFile": "mm_drake.robots.robot_file",
     "Tiago": "mm_drake.robots.tiago",
     "RidgebackUr5": "mm_drake.robots.ridgeback_ur5",
+    "Pr2": "mm_drake.robots.pr2",
+    "TiagoPro": "mm_drake.robots.tiago_pro",
+    "MountArm": "mm_drake.robots.mount",
+    "PMB2_BASE_URDF": "mm_drake.robots",
+    "RobotDescriptionWarning": "mm_drake.robots.from_urdf",
     "WriteUrdfFromDH": "mm_drake.robots.dh_urdf",
     "LinkMassProperties": "mm_drake.robots.dh_urdf",
     # kinematics

@@ -433,13 +433,24 @@ def _RunChecks(robot, quick: bool):
 
 
 def _CmdVerify(args: argparse.Namespace) -> int:
-    robot = _MakeRobot(args)
+    """The robot's summary first (what was built: ``Robot.Summary``, its description warnings
+    among its lines), then every check."""
+    import warnings
+
+    from mm_drake.robots import RobotDescriptionWarning
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RobotDescriptionWarning)  # the summary lists them
+        robot = _MakeRobot(args)
+    summary = robot.Summary()
+    if not args.json:
+        print(summary.Format(), end="\n\n", flush=True)
     start = time.perf_counter()
     results = _RunChecks(robot, args.quick)
     elapsed = time.perf_counter() - start
     if args.json:
-        print(json.dumps({"model": repr(robot.model), "seconds": elapsed,
-                          "passed": all(r.passed for r in results),
+        print(json.dumps({"robot": summary.as_dict(), "model": repr(robot.model),
+                          "seconds": elapsed, "passed": all(r.passed for r in results),
                           "checks": [r.as_dict() for r in results]}, indent=2))
     else:
         from mm_drake.analysis.verification import FormatChecks

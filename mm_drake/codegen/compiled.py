@@ -150,10 +150,13 @@ def _Compiler() -> tuple[list[str], str]:
     return command + shlex.split(sysconfig.get_config_var("CCSHARED") or ""), include
 
 
-def _CacheDir() -> Path:
+def CacheFolder(name: str) -> Path:
+    """The sub-folder ``name`` of mm_drake's cache folder: in ``MM_DRAKE_CACHE_DIR`` if set,
+    else in the user's cache folder (see the module docstring); e.g. ``compiled`` (this
+    module's), ``mounted`` (``mm_drake.robots.MountArm``'s). Not created here."""
     folder = os.environ.get(CACHE_DIR_VARIABLE, "").strip()
     if folder:
-        return Path(folder).expanduser() / "compiled"
+        return Path(folder).expanduser() / name
     try:
         if sys.platform == "win32":
             base = Path(os.environ.get("LOCALAPPDATA", Path.home() / "AppData" / "Local"))
@@ -163,7 +166,11 @@ def _CacheDir() -> Path:
             base = Path(os.environ.get("XDG_CACHE_HOME", "").strip() or Path.home() / ".cache")
     except (RuntimeError, KeyError):  # no home folder: the temporary folder
         base = Path(tempfile.gettempdir())
-    return base / "mm_drake" / "compiled"
+    return base / "mm_drake" / name
+
+
+def _CacheDir() -> Path:
+    return CacheFolder("compiled")
 
 
 _lock = threading.Lock()

@@ -25,7 +25,8 @@ inertia I about it):
    caught here; D(q)'s positive definiteness is checked by the tests of the robot.)
 
 Rules 1-3 are checked in the file (:func:`ValidateUrdfMassProperties`, or
-:func:`ValidateUrdfStringMassProperties` for URDF text), so Drake's
+:func:`ValidateUrdfStringMassProperties` for URDF text; every link whose inertia breaks rule 2
+or 3 is named in one error, and :func:`NonPhysicalInertias` lists them for a repair), so Drake's
 warning-and-substitute never hides them; after parsing, :func:`ValidateParsedMasses` checks that
 Drake kept every link's mass, and :func:`ValidatePlantMassProperties` checks rules 2-4 on any
 finalized plant (Drake's ``SpatialInertia.IsPhysicallyValid``, and the mass each joint moves).
@@ -48,6 +49,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "INERTIA_RELATIVE_TOLERANCE",
+    "NonPhysicalInertias",
     "ValidateParsedMasses",
     "ValidatePlantMassProperties",
     "ValidateUrdfMassProperties",
@@ -76,38 +78,36 @@ def _Number(path, link, what, text) -> float:
     return value
 
 
-def _CheckRotationalInertia(path, link, mass: float, I: np.ndarray) -> None:
-    """Rules 2 and 3 for one link's rotational inertia I about its centre of mass."""
+def _RotationalInertiaProblem(path, link, mass: float, I: np.ndarray) -> str | None:
+    """What breaks rules 2 and 3 in one link's rotational inertia I about its centre of mass (the
+    message, naming the file, the link and the numbers), or None."""
     entries = ", ".join(f"{n}={I[i, j]:g}" for n, (i, j) in zip(
         _INERTIA_ENTRIES, ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))))
     if mass == 0.0:
         if np.any(I != 0.0):
-            raise ValueError(
-                f"{path}: link {link!r} has mass 0 but a non-zero inertia ({entries}); expected "
-                "a positive mass, or a zero inertia for a massless link (Drake would put about "
-                "1 kg in its place)"
-            )
-        return
+            return (f"{path}: link {link!r} has mass 0 but a non-zero inertia ({entries}); "
+                    "expected a positive mass, or a zero inertia for a massless link (Drake "
+                    "would put about 1 kg in its place)")
+        return None
     moments = np.linalg.eigvalsh(I)  # Ascending: I1 <= I2 <= I3.
     tolerance = INERTIA_RELATIVE_TOLERANCE * 0.5 * abs(np.trace(I))
     principal = ", ".join(f"{m:.9g}" for m in moments)
     if moments[0] < -tolerance:
-        raise ValueError(
-            f"{path}: link {link!r}: the inertia ({entries}) is not positive semidefinite: its "
-            f"principal moments are {principal} kg m^2; expected all >= 0"
-        )
+        return (f"{path}: link {link!r}: the inertia ({entries}) is not positive semidefinite: "
+                f"its principal moments are {principal} kg m^2; expected all >= 0")
     excess = moments[2] - (moments[0] + moments[1])
     if excess > tolerance:
-        raise ValueError(
-            f"{path}: link {link!r}: the inertia ({entries}) has principal moments {principal} "
-            f"kg m^2, which violate the triangle inequality I1 + I2 >= I3 by {excess:.3g} kg m^2 "
-            "(no body has such an inertia; I3 = I1 + I2 is a flat plate: round its values so "
-            "that the inequality holds)"
-        )
+        return (f"{path}: link {link!r}: the inertia ({entries}) has principal moments "
+                f"{principal} kg m^2, which violate the triangle inequality I1 + I2 >= I3 by "
+                f"{excess:.3g} kg m^2 (no body has such an inertia; I3 = I1 + I2 is a flat "
+                "plate: round its values so that the inequality holds)")
+    return None
 
 
-def _LinkMass(path, link_element) -> float:
-    """Rules 1-3 for one <link>; returns its mass (0 without <inertial>)."""
+def _LinkMass(path, link_element, problems: dict[str, str] | None = None) -> float:
+    """Rules 1-3 for one <link>; returns its mass (0 without <inertial>). With ``problems``, a
+    rotational inertia that breaks rule 2 or 3 is recorded there (link -> message) instead of
+    raised, so that every such link of a file is reported at once."""
     link = link_element.get("name")
     inertial = link_element.find("inertial")
     if inertial is None:
@@ -150,7 +150,11 @@ def _LinkMass(path, link_element) -> float:
     I = np.array([[v["ixx"], v["ixy"], v["ixz"]],
                   [v["ixy"], v["iyy"], v["iyz"]],
                   [v["ixz"], v["iyz"], v["izz"]]])
-    _CheckRotationalInertia(path, link, mass, I)
+    problem = _RotationalInertiaProblem(path, link, mass, I)
+    if problem is not None:
+        if problems is None:
+            raise ValueError(problem)
+        problems[link] = problem
     return mass
 
 
@@ -191,12 +195,14 @@ def ValidateUrdfStringMassProperties(text: str,
 def _ValidateRobotElement(root, path) -> dict[str, float]:
     if root.tag != "robot":
         return {}
-    masses = {}
+    masses, problems = {}, {}
     for link_element in root.findall("link"):
         name = link_element.get("name")
         if name == _WORLD:
             continue
-        masses[name] = _LinkMass(path, link_element)
+        masses[name] = _LinkMass(path, link_element, problems)
+    if problems:
+        raise ValueError(_AllInertiaProblems(path, problems))
     children = {}  # parent link -> [(joint name, joint type, child link)]
     for joint in filter(_IsJoint, root):
         parent, child = joint.find("parent"), joint.find("child")
@@ -216,6 +222,36 @@ def _ValidateRobotElement(root, path) -> dict[str, float]:
                     "D(q) has a zero row): give one of those links a positive <mass>"
                 )
     return masses
+
+
+def _AllInertiaProblems(path, problems: dict[str, str]) -> str:
+    """One message for every link whose inertia no body can have (one line: the command line
+    prints an error as one line)."""
+    if len(problems) == 1:
+        return next(iter(problems.values()))
+    prefix = f"{path}: "
+    parts = [p[len(prefix):] if p.startswith(prefix) else p for p in problems.values()]
+    return (f"{path}: {len(problems)} links have an inertia no body can have "
+            f"({', '.join(problems)}): " + "; ".join(parts))
+
+
+def NonPhysicalInertias(text: str, where: str | os.PathLike[str]) -> dict[str, str]:
+    """Every link of URDF text whose rotational inertia breaks rule 2 (a massless link with an
+    inertia) or rule 3 (not positive semidefinite, or the triangle inequality), link name ->
+    the message :func:`ValidateUrdfStringMassProperties` would raise for it alone; {} for text
+    that is not a URDF. The other rules (numbers, masses) still raise here: they have no
+    repair."""
+    try:
+        root = ET.fromstring(text)
+    except ET.ParseError:
+        return {}
+    if root.tag != "robot":
+        return {}
+    problems = {}
+    for link_element in root.findall("link"):
+        if link_element.get("name") != _WORLD:
+            _LinkMass(where, link_element, problems)
+    return problems
 
 
 def _Subtree(link, children) -> list[str]:

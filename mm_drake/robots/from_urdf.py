@@ -21,11 +21,21 @@ the model's q by name.
 
 Collision meshes Drake cannot use (.stl, .dae) are dropped (mm_drake uses no contact), so the
 plant can be registered with a SceneGraph (visualization); visuals are kept. What Drake's parser
-ignores, and would warn about at every plant made, is removed from the text: joints'
-``<safety_controller>`` and ``<calibration>``, the ``friction`` of ``<dynamics>`` (neither Drake
-nor the paper's model has joint friction) and transmissions other than Drake's
-``SimpleTransmission``. A joint's ``damping`` stays in the text; mm_drake's dynamics (D, C q̇
-and g of eq. 7) do not use it.
+ignores, and would warn about at every plant made, is removed from the text and counted
+(:func:`~mm_drake.robots.repairs.WithoutWhatDrakeIgnores`: safety controllers, calibrations,
+joint friction, links' ``type`` attributes, mechanical reductions, transmissions Drake skips;
+``UrdfRobot.removed_elements``). A joint's ``damping`` stays in the text; mm_drake's dynamics
+(D, C q̇ and g of eq. 7) do not use it.
+
+A description as published loads in one step: the non-physical inertias of bodies welded off
+the chain are repaired by ``inertia_repair`` (default ``"point_mass"``,
+:mod:`mm_drake.robots.repairs`), every repair listed in one :class:`RobotDescriptionWarning`;
+a chain body's is refused. What the description says that the base-level model does not — a
+differential drive with wheels off its axle, a centre of mass outside the support polygon of
+the wheels and casters, a driven wheel off the floor (:mod:`mm_drake.robots.stance`) — is a
+:class:`RobotDescriptionWarning` too. A bare fixed-base arm is refused with a pointer to
+:func:`~mm_drake.robots.mount.MountArm`. ``end_effector_offset`` puts E at a fixed pose from the
+end-effector link (a tool's centre point). :meth:`Robot.Summary` says what was built.
 """
 
 from __future__ import annotations
@@ -34,12 +44,12 @@ import dataclasses
 import math
 import numbers
 import os
-import xml.etree.ElementTree as ET
+import warnings
 from collections.abc import Iterable, Mapping, Sequence
-from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
+from pydrake.math import RigidTransform
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import PlanarJoint
@@ -59,17 +69,25 @@ from mm_drake.kinematics.bases import (
 from mm_drake.kinematics.joint_chain import PlanarBaseJoints
 from mm_drake.kinematics.model import MobileManipulatorModel
 from mm_drake.robots.meshes import MeshcatVisualUrdf
+from mm_drake.robots.repairs import (
+    INERTIA_REPAIRS,
+    InertiaRepair,
+    RepairInertias,
+    WithoutWhatDrakeIgnores,
+)
 from mm_drake.robots.robot import Robot
+from mm_drake.robots.stance import CONTACT_TOLERANCE
 from mm_drake.robots.urdf_description import (
     ChainPath,
     ChainToJointChain,
     DifferentialDriveWheels,
     ReadDifferentialDriveWheels,
     ReadUrdfDescription,
-    ResolvePackageUri,
+    ResolveUrdfPath,
     UrdfDescription,
     WeldedUrdfString,
     WeldedValues,
+    WithFixedFrame,
 )
 from mm_drake.wheels.base import ActuatedJointsInputMatrix, DifferentialDriveWheelBase
 
@@ -79,9 +97,10 @@ if TYPE_CHECKING:
 
     from mm_drake.dynamics.reduced import InputMatrixSpec
     from mm_drake.kinematics.tasks import TaskPosture
+    from mm_drake.robots.stance import SupportPolygon
 
 
-__all__ = ["BASE_KINDS", "FromUrdf", "UrdfRobot"]
+__all__ = ["BASE_KINDS", "FromUrdf", "RobotDescriptionWarning", "UrdfRobot"]
 
 #: The base kinds ``FromUrdf`` builds by name.
 DIFFERENTIAL_DRIVE = "differential_drive"
@@ -91,6 +110,12 @@ BASE_KINDS = (DIFFERENTIAL_DRIVE, OMNIDIRECTIONAL, CAR_LIKE)
 
 #: The model's names of the base pose coordinates.
 BASE_POSITION_NAMES = ("x", "y", "phi")
+
+
+class RobotDescriptionWarning(UserWarning):
+    """A robot's description was changed to load (an inertia repaired) or describes something
+    the model does not (a skid-steering wheel on a differential drive, a centre of mass outside
+    the support polygon). The robot loads; the warning says what to look at."""
 
 
 class UrdfRobot(Robot):
@@ -178,6 +203,67 @@ class UrdfRobot(Robot):
     def angle_snap(self) -> float:
         return self._angle_snap
 
+    # ---- what FromUrdf did ---------------------------------------------------------------
+    def _SetProvenance(self, *, locked_joints, repaired_inertias, removed_elements,
+                       end_effector_link, end_effector_offset, point_mass_links) -> None:
+        self._locked_joints = dict(locked_joints)
+        self._repaired_inertias = tuple(repaired_inertias)
+        self._removed_elements = dict(removed_elements)
+        self._end_effector_link = end_effector_link
+        self._end_effector_offset = end_effector_offset
+        self._point_mass_links = tuple(point_mass_links)
+
+    def _Warn(self, message: str) -> None:
+        self._description_warnings = self.description_warnings + (message,)
+        warnings.warn(message, RobotDescriptionWarning, stacklevel=3)
+
+    @property
+    def locked_joints(self) -> dict:
+        """The joints locked by ``FromUrdf(locked_joints=...)``, name → value (rad or m)."""
+        return dict(self.__dict__.get("_locked_joints", {}))
+
+    @property
+    def point_mass_links(self) -> tuple[str, ...]:
+        """The links named in ``point_mass_links``: point masses by the user's choice."""
+        return self.__dict__.get("_point_mass_links", ())
+
+    @property
+    def repaired_inertias(self) -> tuple[InertiaRepair, ...]:
+        """The welded links whose non-physical inertia ``inertia_repair`` repaired
+        (:mod:`mm_drake.robots.repairs`), each with the file's principal moments and the new
+        ones."""
+        return self.__dict__.get("_repaired_inertias", ())
+
+    @property
+    def removed_elements(self) -> dict:
+        """What was removed from the text Drake parses because Drake's parser ignores it (with
+        a warning per item): kind → count (``mm_drake.robots.repairs.WithoutWhatDrakeIgnores``)."""
+        return dict(self.__dict__.get("_removed_elements", {}))
+
+    @property
+    def end_effector_link(self) -> str:
+        """The URDF link the end effector is on (E itself, unless ``end_effector_offset``)."""
+        return self.__dict__.get("_end_effector_link", self.end_effector)
+
+    @property
+    def end_effector_offset(self) -> RigidTransform | None:
+        """X_LE of ``FromUrdf(end_effector_offset=...)`` (None: E is the link's frame)."""
+        return self.__dict__.get("_end_effector_offset")
+
+    @property
+    def description_warnings(self) -> tuple[str, ...]:
+        """The :class:`RobotDescriptionWarning` messages given when the robot was built."""
+        return self.__dict__.get("_description_warnings", ())
+
+    def Support(self) -> SupportPolygon | None:
+        """Where the base stands at its home configuration (a
+        :class:`~mm_drake.robots.stance.SupportPolygon`: the ground contacts, their polygon, the
+        centre of mass and its margin), or None where the description gives no round wheel or
+        caster geometry (:func:`~mm_drake.robots.stance.BaseSupport`). Built once."""
+        from mm_drake.robots.stance import BaseSupport
+
+        return Cached(self, "support", lambda: BaseSupport(self))
+
     def position_limits(self) -> tuple[np.ndarray, np.ndarray]:
         """(lower, upper), each of shape (n,): the limits of q read from the URDF: each chain
         joint's ``<limit lower upper>`` (±inf for a continuous joint or where the file gives
@@ -231,6 +317,12 @@ class UrdfRobot(Robot):
         joint is added by :meth:`AddToPlant`), so its root link is a free body."""
         return self._welded_urdf, self._description.root_link
 
+    @property
+    def has_dynamics(self) -> bool:
+        """False for a base whose coordinates the URDF has no joint for (a car-like base's
+        steering angle): its kinematics work, its dynamics are refused."""
+        return not self._has_extra_coordinates
+
     def _RefuseExtraCoordinates(self):
         if self._has_extra_coordinates:
             base = self.model.base
@@ -251,15 +343,6 @@ class UrdfRobot(Robot):
 
 
 # ---- FromUrdf --------------------------------------------------------------------------------
-def _ResolveUrdfPath(path, package_paths) -> Path:
-    if isinstance(path, (str, os.PathLike)):
-        text = os.fspath(path)
-        if text.startswith(("package://", "model://")):
-            return Path(ResolvePackageUri(text, package_paths))
-        return Path(text).expanduser()
-    raise ValueError(f"the URDF must be a file path or a package:// URI; got {path!r}")
-
-
 def _OptionalLength(name, value, positive=True):
     if value is None:
         return None
@@ -363,30 +446,119 @@ def _MakeBase(base, description, wheel_joints, wheel_radius, track, reference_of
     return DifferentialDriveBase(offset or 0.0), wheels
 
 
-def _WithoutWhatDrakeIgnores(text: str) -> str:
-    """The URDF text without the elements and attributes Drake's parser ignores with a warning
-    (see the module docstring)."""
-    root = ET.fromstring(text)
-    for joint in root.findall("joint"):
-        for tag in ("safety_controller", "calibration"):
-            for child in joint.findall(tag):
-                joint.remove(child)
-        for dynamics in joint.findall("dynamics"):
-            dynamics.attrib.pop("friction", None)
-    for transmission in root.findall("transmission"):
-        kind = transmission.find("type")
-        kind = (kind.text or "") if kind is not None else transmission.get("type", "")
-        if not kind.strip().endswith("SimpleTransmission"):
-            root.remove(transmission)
-    return ET.tostring(root, encoding="unicode")
-
-
 def _PlanarJointName(description) -> str:
     name, k = "planar_base", 1
     while name in description.joints:
         k += 1
         name = f"planar_base_{k}"
     return name
+
+
+def _RigidGroup(description, link) -> list[str]:
+    """``link`` and the links hanging from it through fixed joints (in the file)."""
+    out, stack = [], [link]
+    while stack:
+        current = stack.pop()
+        out.append(current)
+        stack.extend(j.child for j in description.ChildJoints(current) if j.type == "fixed")
+    return out
+
+
+def _RefuseFixedBaseArm(description, on_path, wheel_joints) -> None:
+    """A fixed-base arm given as if it were mobile: its root link is 'world', or it is a bare
+    link (nothing welded to it that weighs, no wheel, caster or other moving part off the chain)
+    lighter than the arm it carries, and no wheel joints are named."""
+    root = description.root_link
+    where = description._Where()
+    mount = ("mount it on a base first: mm_drake.robots.MountArm(arm_urdf, base_urdf, "
+             "parent_link=..., xyz=..., rpy=...) writes one URDF of both that FromUrdf reads "
+             "(in a robot file: a [mount] table), e.g. on the differential-drive base "
+             "mm_drake.robots.PMB2_BASE_URDF")
+    if root == "world":
+        raise ValueError(f"the root link of {where} is named 'world', which Drake welds to the "
+                         f"world: that URDF describes a fixed-base arm; {mount}")
+    if wheel_joints:
+        return
+    group = _RigidGroup(description, root)
+    off_chain = [j for link in group for j in description.ChildJoints(link)
+                 if j.type != "fixed" and j.name not in on_path]
+    parts = [link for link in group if link != root and description.links[link].mass > 0.0]
+    if off_chain or parts:
+        return
+    base_mass = sum(description.links[link].mass for link in group)
+    carried = description.total_mass() - base_mass
+    if base_mass < carried:
+        raise ValueError(
+            f"{where} looks like a fixed-base arm, not a mobile manipulator: its root link "
+            f"{root!r} ({base_mass:g} kg) has no wheel, caster or other part and carries "
+            f"{carried:g} kg of arm, so the model would drive that one link; {mount}")
+
+
+def _EndEffectorFrame(description, end_effector, offset, frame):
+    """(description, end-effector frame name): with an offset, a frame added to the
+    description at ``offset`` from the end-effector link."""
+    if offset is None:
+        if frame is not None:
+            raise ValueError(f"end_effector_frame={frame!r} names the frame of an "
+                             "end_effector_offset; pass end_effector_offset= too")
+        return description, end_effector
+    if not isinstance(offset, RigidTransform):
+        raise ValueError(f"end_effector_offset must be a pydrake RigidTransform X_LE (the end "
+                         f"effector E in the frame of the link {end_effector!r}); got "
+                         f"{offset!r}")
+    if not np.all(np.isfinite(offset.GetAsMatrix4())):
+        raise ValueError(f"end_effector_offset must be finite; got {offset.GetAsMatrix4()}")
+    if end_effector not in description.links:
+        ChainPath(description, end_effector)  # raises: the unknown end effector, close names
+    name = frame if frame is not None else f"{end_effector}_offset"
+    return WithFixedFrame(description, end_effector, name, offset), name
+
+
+def _BaseWarnings(robot: UrdfRobot, base_kind: str | None) -> list[str]:
+    """What the description says that the base-level model does not (see
+    :mod:`mm_drake.robots.stance`): a differential drive's wheels off its axle, a support that is
+    a line or that the centre of mass is outside, a driven wheel that does not touch the
+    floor."""
+    from mm_drake.robots.stance import WheelsOffTheAxle
+
+    description, out = robot.description, []
+    where = description._Where()
+    if base_kind == DIFFERENTIAL_DRIVE:
+        chain = set(robot.model.position_names()[3:])
+        off = WheelsOffTheAxle(description, robot.wheel_joints, on_path=chain)
+        if off:
+            places = ", ".join(f"{n} at x = {p[0]:.4g} m" for n, p in off.items())
+            axle = (f"the axle of {list(robot.wheel_joints)}" if robot.wheel_joints
+                    else "the axle")
+            out.append(
+                f"{where}: declared a differential drive, but {len(off)} more wheel joint(s) "
+                f"turn about axes parallel to {axle} and off it ({places}): as fixed wheels "
+                "they would slide sideways whenever the base turns (skid steering), where the "
+                "model's no-lateral-slip constraint is wrong. A differential drive rolls on two "
+                "coaxial driven wheels and casters that swivel: declare another base (e.g. "
+                "omnidirectional for mecanum wheels), or describe the casters' swivel joints")
+    support = robot.Support()
+    if support is not None:
+        links = ", ".join(support.contact_links)
+        if support.degenerate:
+            out.append(f"{where}: the base's ground contacts ({links}) lie on one line: they "
+                       "give no support polygon, and the robot would tip over about it (are "
+                       "casters missing from the description?)")
+        elif support.margin < 0.0:
+            out.append(
+                f"{where}: at the home configuration (every joint at 0 or its nearest limit) "
+                f"the centre of mass (x, y) = ({support.p_RCm[0]:.4g}, {support.p_RCm[1]:.4g}) "
+                f"m is {-support.margin:.3g} m outside the support polygon of the base's ground "
+                f"contacts ({links}): the robot would tip over")
+        if robot.wheels is not None:
+            for joint in robot.wheel_joints:
+                link = description.joints[joint].child
+                if link not in support.contact_links:
+                    out.append(f"{where}: the driven wheel {link!r} (joint {joint!r}) does not "
+                               "touch the floor: its lowest point is more than "
+                               f"{1000 * CONTACT_TOLERANCE:g} mm above the base's lowest "
+                               "contact")
+    return out
 
 
 def FromUrdf(path: str | os.PathLike[str], *, base: str | WheeledBase, end_effector: str,
@@ -398,7 +570,9 @@ def FromUrdf(path: str | os.PathLike[str], *, base: str | WheeledBase, end_effec
              wheel_radius: float | None = None, track: float | None = None,
              reference_offset: float | None = None, wheelbase: float | None = None,
              angle_snap: float = 0.0, point_mass_links: Iterable[str] = (),
-             wheel_level: bool = False) -> UrdfRobot:
+             wheel_level: bool = False, inertia_repair: str = INERTIA_REPAIRS[0],
+             end_effector_offset: RigidTransform | None = None,
+             end_effector_frame: str | None = None) -> UrdfRobot:
     """A wheeled mobile manipulator from its URDF (see the module docstring for the model).
 
     Args:
@@ -406,7 +580,8 @@ def FromUrdf(path: str | os.PathLike[str], *, base: str | WheeledBase, end_effec
             the environment and installed packages such as ``example-robot-data``).
         base: ``"differential_drive"``, ``"omnidirectional"``, ``"car_like"`` or a
             ``WheeledBase`` (whose first three coordinates are the root link's planar pose).
-        end_effector: the link whose frame is the end effector E.
+        end_effector: the link whose frame is the end effector E (or, with
+            ``end_effector_offset``, the link E is fixed to).
         task: the task posture (``"pose_so3"``: position and orientation of E, the
             orientation error on SO(3); ``"pose"``: the roll-pitch-yaw variant; or any name
             ``MobileManipulatorModel`` takes, or a ``TaskPosture``).
@@ -430,23 +605,41 @@ def FromUrdf(path: str | os.PathLike[str], *, base: str | WheeledBase, end_effec
             becomes (wheel rates, arm rates), τ (wheel motor torques, arm torques), three
             constraints (no lateral slip, each wheel rolls); the wheel joints move in the plant,
             so their spin inertia is in D(q). Default False: the wheels are welded.
+        inertia_repair: what to do with the bodies welded off the chain whose inertia no body
+            can have (:mod:`mm_drake.robots.repairs`): ``"point_mass"`` (default: their mass
+            and centre of mass kept, their rotational inertia 0), ``"geometry"`` (the inertia
+            of their geometry at their mass, as Drake's ``fix_inertia``) or ``"refuse"``. Each
+            repair is listed in a :class:`RobotDescriptionWarning` and in
+            :attr:`UrdfRobot.repaired_inertias`; a chain body's non-physical inertia is refused
+            under every policy.
+        end_effector_offset: X_LE, the end effector E in the frame of the link
+            ``end_effector`` (e.g. a tool's centre point beyond the flange): E becomes a frame
+            of its own, added to the description (a massless link on a fixed joint), in the
+            model and in the plant alike.
+        end_effector_frame: the name of that frame (default ``<end_effector>_offset``).
 
     Raises:
         ValueError: naming the file, link or joint: a URDF that does not read (malformed, a
-            closed chain, an unresolvable package), an unknown end effector, a floating, planar
-            or mimic joint on the chain, wheel joints that are not coaxial or not wheels, a bad
-            locked joint, a non-physical inertia (checked before Drake parses the text), a task
-            the robot cannot move, or a bad base argument.
+            closed chain, an unresolvable package), a fixed-base arm (its root link 'world', or
+            a bare link lighter than the arm on it: mount it with ``MountArm``), an unknown end
+            effector, a floating, planar or mimic joint on the chain, wheel joints that are not
+            coaxial or not wheels, a bad locked joint, a non-physical inertia that is not
+            repaired (checked before Drake parses the text: every such link in one message), a
+            task the robot cannot move, or a bad base argument.
     """
-    file = _ResolveUrdfPath(path, package_paths)
+    file = ResolveUrdfPath(path, package_paths)
     description = ReadUrdfDescription(file, package_paths=package_paths)
-    if description.root_link == "world":
-        raise ValueError(
-            f"the root link of {description._Where()} is named 'world', which Drake welds to "
-            "the world: that URDF describes a fixed-base arm. A mobile manipulator's root link "
-            "is its base (e.g. base_footprint); mount the arm on a base first")
+    if inertia_repair not in INERTIA_REPAIRS:
+        raise ValueError(f"inertia_repair must be one of {list(INERTIA_REPAIRS)}; got "
+                         f"{inertia_repair!r}")
+    end_effector_link = end_effector
+    point_mass_links = (point_mass_links,) if isinstance(point_mass_links, str) else \
+        tuple(point_mass_links)
+    description, end_effector = _EndEffectorFrame(description, end_effector,
+                                                  end_effector_offset, end_effector_frame)
     chain_path = ChainPath(description, end_effector)
     on_path = {j.name for j in chain_path}
+    _RefuseFixedBaseArm(description, on_path, wheel_joints)
     base_kind = base if isinstance(base, str) else (
         DIFFERENTIAL_DRIVE if isinstance(base, DifferentialDriveBase) else None)
     wheels_named = _WheelJointNames(description, wheel_joints, on_path, base_kind)
@@ -474,20 +667,29 @@ def FromUrdf(path: str | os.PathLike[str], *, base: str | WheeledBase, end_effec
                                      angle_snap=angle_snap)
     model = MobileManipulatorModel(chain, wheeled_base, task=task,
                                    name=name or description.name or file.stem)
-    text = _WithoutWhatDrakeIgnores(WeldedUrdfString(
+    where = description._Where()
+    text, removed = WithoutWhatDrakeIgnores(WeldedUrdfString(
         description, chain_path, locked, drop_unsupported_collision_meshes=True,
         angle_snap=angle_snap, point_mass_links=point_mass_links, moving_joints=moving))
-    try:
-        masses = ValidateUrdfStringMassProperties(text, description._Where())
-    except ValueError as err:
-        if "the inertia (" not in str(err):
-            raise
-        raise ValueError(f"{err}. (If the link is a tiny part whose inertia hardly matters, "
-                         "point_mass_links=[<link>] keeps its mass as a point mass.)") from None
-    return UrdfRobot(model, description, end_effector=end_effector, welded_urdf=text,
-                     welded_joints=WeldedValues(description, chain_path, locked, moving),
-                     masses=masses, planar_joint_name=_PlanarJointName(description),
-                     arm_joint_names=names[3:], wheels=wheels, wheel_joints=wheels_named,
-                     angle_snap=angle_snap, name=model.name, package_paths=package_paths,
-                     extra_joint_names=moving,
-                     input_matrix=ActuatedJointsInputMatrix(model) if wheel_level else None)
+    text, repairs = RepairInertias(text, description, inertia_repair, where)
+    masses = ValidateUrdfStringMassProperties(text, where)
+    robot = UrdfRobot(model, description, end_effector=end_effector, welded_urdf=text,
+                      welded_joints=WeldedValues(description, chain_path, locked, moving),
+                      masses=masses, planar_joint_name=_PlanarJointName(description),
+                      arm_joint_names=names[3:], wheels=wheels, wheel_joints=wheels_named,
+                      angle_snap=angle_snap, name=model.name, package_paths=package_paths,
+                      extra_joint_names=moving,
+                      input_matrix=ActuatedJointsInputMatrix(model) if wheel_level else None)
+    robot._SetProvenance(locked_joints=locked, repaired_inertias=repairs,
+                         removed_elements=removed, end_effector_link=end_effector_link,
+                         end_effector_offset=end_effector_offset,
+                         point_mass_links=point_mass_links)
+    if repairs:
+        lines = "; ".join(r.Describe() for r in repairs)
+        robot._Warn(f"{where}: repaired the non-physical inertia of {len(repairs)} welded "
+                    f"link(s) (inertia_repair={inertia_repair!r}): {lines}. Name them in "
+                    "point_mass_links to accept this without a warning, or pass "
+                    "inertia_repair='refuse'.")
+    for message in _BaseWarnings(robot, base_kind):
+        robot._Warn(message)
+    return robot

@@ -46,6 +46,7 @@ if TYPE_CHECKING:
     from pydrake.multibody.tree import ModelInstanceIndex
 
     from mm_drake.dynamics.reduced import InputMatrixSpec
+    from mm_drake.robots.summary import RobotSummary
     from mm_drake.robots.urdf_description import UrdfDescription
 
 __all__ = ["Robot"]
@@ -228,6 +229,15 @@ class Robot:
         else:
             nominal = ReducedDynamics(self._model, self.MakeMultibodyDynamics(), input_matrix)
         return nominal if mass_scale == 1.0 else nominal.WithMassScale(mass_scale)
+
+    def Summary(self) -> RobotSummary:
+        """What was built (n, m, k, p, the total mass against the URDF's, the base and its
+        wheels, the chain, what was welded, locked or repaired): a
+        :class:`~mm_drake.robots.summary.RobotSummary` (``.Format()``, ``.as_dict()``);
+        ``mm-drake verify`` prints it first."""
+        from mm_drake.robots.summary import SummarizeRobot
+
+        return SummarizeRobot(self)
 
     def FreeBaseDescription(self) -> tuple[str, str]:
         """(URDF text, root link): the robot's description with its base free instead of on

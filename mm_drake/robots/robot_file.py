@@ -27,7 +27,28 @@ Fields (``urdf``, ``base`` and ``end_effector`` are required; the others are opt
 - ``locked_joints`` (table: joint name → number), ``wheel_joints`` (array of strings),
   ``point_mass_links`` (array of strings);
 - ``package_paths`` (table: package name → folder, relative to the robot file's folder);
-- ``wheel_radius``, ``track``, ``reference_offset``, ``wheelbase``, ``angle_snap`` (numbers).
+- ``wheel_radius``, ``track``, ``reference_offset``, ``wheelbase``, ``angle_snap`` (numbers);
+- ``inertia_repair`` (string: ``"point_mass"``, ``"geometry"`` or ``"refuse"``,
+  :mod:`mm_drake.robots.repairs`);
+- ``end_effector_offset`` (table: ``xyz`` [m] and ``rpy`` [rad], arrays of 3 numbers, each 0
+  where left out): X_LE, E in the frame of the link ``end_effector``; ``end_effector_frame``
+  (string): that frame's name;
+- ``mount`` (table): the robot is an arm mounted on the base ``urdf`` names
+  (:func:`~mm_drake.robots.mount.MountArm`): ``arm`` (string, required: the arm's URDF,
+  relative to the robot file's folder or a ``package://`` URI), ``parent_link`` (string,
+  required: the base's link it is fixed to), ``xyz`` and ``rpy`` (arrays of 3 numbers, the
+  pose of the arm's root frame there, m and rad), ``prefix`` (string, before the arm's names).
+  The composed URDF is written into mm_drake's cache folder; the other fields (the end
+  effector, wheel joints, locked joints) name the composed file's links and joints, e.g.::
+
+      urdf = "package://mm_drake/robots/pmb2_base.urdf"   # mm_drake's own bare base
+      base = "differential_drive"
+      end_effector = "panda_hand_tcp"
+      wheel_joints = ["wheel_left_joint", "wheel_right_joint"]
+      [mount]
+      arm = "package://example-robot-data/robots/panda_description/urdf/panda.urdf"
+      parent_link = "mount_link"
+      xyz = [0.0, 0.0, 0.0]
 
 Numbers may be written ``1e-10`` in YAML too (YAML 1.1 reads that as a string; it is taken as
 the number it means, as in scenario files). Every error names the file and the field: an
@@ -53,6 +74,9 @@ __all__ = ["LoadRobotFile", "ROBOT_FILE_FIELDS"]
 _STRING, _NUMBER, _STRINGS, _NUMBER_TABLE, _STRING_TABLE = (
     "a string", "a number", "an array of strings", "a table of joint name -> number",
     "a table of package name -> folder")
+_POSE = "a table with xyz (m) and rpy (rad), each an array of 3 numbers"
+_MOUNT = ("a table with arm and parent_link (strings), xyz and rpy (arrays of 3 numbers) and "
+          "prefix (a string)")
 
 #: The fields of a robot file and what each holds.
 ROBOT_FILE_FIELDS = {
@@ -70,13 +94,49 @@ ROBOT_FILE_FIELDS = {
     "reference_offset": _NUMBER,
     "wheelbase": _NUMBER,
     "angle_snap": _NUMBER,
+    "inertia_repair": _STRING,
+    "end_effector_offset": _POSE,
+    "end_effector_frame": _STRING,
+    "mount": _MOUNT,
 }
 _REQUIRED = ("urdf", "base", "end_effector")
+
+
+def _Vector3(where, field, value):
+    if not (isinstance(value, list) and len(value) == 3 and all(IsNumber(v) for v in value)):
+        raise WrongField(where, field, "an array of 3 numbers", value)
+    return [AsNumber(v) for v in value]
+
+
+def _Table(where, field, value, fields, required=()):
+    """A table's entries checked: strings, or (``xyz``, ``rpy``) arrays of 3 numbers."""
+    if not isinstance(value, dict):
+        raise WrongField(where, field, ROBOT_FILE_FIELDS[field], value)
+    out = {}
+    for key, entry in value.items():
+        if key not in fields:
+            raise UnknownField(where, key, fields, prefix=f"{field}.")
+        if key in ("xyz", "rpy"):
+            out[key] = _Vector3(where, f"{field}.{key}", entry)
+        elif not isinstance(entry, str) or (entry == "" and key != "prefix"):
+            raise WrongField(where, f"{field}.{key}", _STRING, entry)
+        else:
+            out[key] = entry
+    for key in required:
+        if key not in out:
+            raise ValueError(f"{where}: field {field!r} needs {key!r} "
+                             f"({ROBOT_FILE_FIELDS[field]})")
+    return out
 
 
 def _Checked(where, field, value):
     """The value of ``field`` read from the file, checked (numbers as numbers)."""
     expected = ROBOT_FILE_FIELDS[field]
+    if expected == _POSE:
+        return _Table(where, field, value, ("xyz", "rpy"))
+    if expected == _MOUNT:
+        return _Table(where, field, value, ("arm", "parent_link", "xyz", "rpy", "prefix"),
+                      required=("arm", "parent_link"))
     if expected == _STRING:
         ok = isinstance(value, str) and value != ""
     elif expected == _NUMBER:
@@ -94,6 +154,25 @@ def _Checked(where, field, value):
     if expected == _NUMBER_TABLE:
         return {k: AsNumber(v) for k, v in value.items()}
     return value
+
+
+def _Mounted(where, folder, mount, base, package_paths):
+    """The URDF of the robot file's ``mount``: its arm on the base (written by MountArm)."""
+    from mm_drake.robots.mount import MountArm
+
+    arm = mount["arm"]
+    if not arm.startswith(("package://", "model://")):
+        arm = folder / Path(arm).expanduser()
+        if not arm.is_file():
+            raise ValueError(f"{where}: field 'mount.arm': the URDF {mount['arm']!r} was not "
+                             f"found (looked for {arm})")
+    try:
+        return MountArm(arm, base, parent_link=mount["parent_link"],
+                        xyz=mount.get("xyz", (0.0, 0.0, 0.0)),
+                        rpy=mount.get("rpy", (0.0, 0.0, 0.0)), prefix=mount.get("prefix", ""),
+                        package_paths=package_paths or None)
+    except ValueError as err:
+        raise ValueError(f"{where}: field 'mount': {err}") from None
 
 
 def LoadRobotFile(path: str | os.PathLike[str], *,
@@ -116,7 +195,8 @@ def LoadRobotFile(path: str | os.PathLike[str], *,
             raise ValueError(f"{where}: missing required field {field!r} "
                              f"({ROBOT_FILE_FIELDS[field]}); required: {list(_REQUIRED)}")
     data = {field: _Checked(where, field, value) for field, value in data.items()}
-    kwargs = {k: v for k, v in data.items() if k not in ("urdf", "package_paths")}
+    kwargs = {k: v for k, v in data.items()
+              if k not in ("urdf", "package_paths", "mount")}
     if task is not None:
         kwargs["task"] = task
     for key in ("wheel_joints", "point_mass_links"):
@@ -130,6 +210,14 @@ def LoadRobotFile(path: str | os.PathLike[str], *,
         if not urdf.is_file():
             raise ValueError(f"{where}: field 'urdf': the URDF {data['urdf']!r} was "
                              f"not found (looked for {urdf})")
+    if "end_effector_offset" in kwargs:
+        from pydrake.math import RigidTransform, RollPitchYaw
+
+        pose = kwargs["end_effector_offset"]
+        kwargs["end_effector_offset"] = RigidTransform(RollPitchYaw(pose.get("rpy", [0.0] * 3)),
+                                                       pose.get("xyz", [0.0] * 3))
+    if "mount" in data:
+        urdf = _Mounted(where, folder, data["mount"], urdf, package_paths)
     try:
         return FromUrdf(urdf, package_paths=package_paths or None, **kwargs)
     except ValueError as err:

@@ -21,7 +21,9 @@ Reading:
   resource_index/packages/<name>``, the package then at ``share/<name>``) under the prefixes of
   AMENT_PREFIX_PATH, under ``sys.prefix`` and under every ``cmeel.prefix`` folder on
   ``sys.path`` (where wheels built with cmeel install, e.g. the PyPI package
-  ``example-robot-data``).
+  ``example-robot-data``), and last ``mm_drake`` itself (the installed package's folder, unless
+  a package of that name is found first), so that ``package://mm_drake/robots/pmb2_base.urdf``
+  names a description shipped here.
 
   Example: the PyPI package ``example-robot-data`` (5.x, 6.x) installs its robots under
   ``site-packages/cmeel.prefix/share/example-robot-data/robots`` and registers the ament
@@ -81,8 +83,11 @@ __all__ = [
     "DifferentialDriveWheels",
     "MakePackageMap",
     "ResolvePackageUri",
+    "ResolveUrdfPath",
+    "ParseUrdfXml",
     "ReadUrdfDescription",
     "UrdfDescriptionFromString",
+    "WithFixedFrame",
     "ChainPath",
     "ChainToJointChain",
     "WeldedValues",
@@ -92,6 +97,8 @@ __all__ = [
     "MOVING_JOINT_TYPES",
 ]
 
+#: The package name of mm_drake's own files (``package://mm_drake/robots/pmb2_base.urdf``).
+MM_DRAKE_PACKAGE = "mm_drake"
 #: URDF joint types.
 JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")
 #: Single-DOF joints: those a chain can move and that can be locked at a value.
@@ -320,7 +327,29 @@ def MakePackageMap(package_paths: Mapping[str, str | os.PathLike[str]] | None = 
             folder = prefix / "share" / marker.name
             if folder.is_dir() and not package_map.Contains(marker.name):
                 package_map.Add(marker.name, str(folder))
+    if not package_map.Contains(MM_DRAKE_PACKAGE):
+        package_map.Add(MM_DRAKE_PACKAGE, str(Path(__file__).resolve().parents[1]))
     return package_map
+
+
+def ResolveUrdfPath(path: str | os.PathLike[str],
+                    package_paths: Mapping[str, str | os.PathLike[str]] | None = None) -> Path:
+    """The file a URDF argument names: a path (``~`` expanded), or a ``package://`` (or
+    ``model://``) URI resolved by :func:`ResolvePackageUri`. Raises ValueError for anything
+    else."""
+    if isinstance(path, (str, os.PathLike)):
+        text = os.fspath(path)
+        if text.startswith(("package://", "model://")):
+            return Path(ResolvePackageUri(text, package_paths))
+        return Path(text).expanduser()
+    raise ValueError(f"the URDF must be a file path or a package:// URI; got {path!r}")
+
+
+def ParseUrdfXml(data: bytes, where: str) -> ET.Element:
+    """The root element of URDF text, read with expat without namespace processing (so that
+    prefixed tags such as gazebo's ``sensor:ray`` stay as written, as Drake's parser reads them);
+    a ValueError naming ``where`` and the line if the XML is malformed. Comments are dropped."""
+    return _Tree(data, where).root
 
 
 def ResolvePackageUri(uri: str, package_paths: Mapping[str, str | os.PathLike[str]] | None = None,
@@ -648,6 +677,42 @@ def _Parse(data, where, base_directory, path, package_paths) -> UrdfDescription:
         _parent_joint=MappingProxyType(parent_joint),
         _child_joints=MappingProxyType({k: tuple(v) for k, v in child_joints.items()}),
     )
+
+
+def WithFixedFrame(description: UrdfDescription, parent_link: str, name: str,
+                   X_PF: RigidTransform) -> UrdfDescription:
+    """The description with one more link, ``name``: a massless frame F fixed to
+    ``parent_link`` at X_PF (a ``fixed`` joint ``<name>_joint``), e.g. a tool's centre point on
+    the flange the file ends at. The same file (``path``) and packages; the text is the file's
+    with the two elements added.
+
+    Raises:
+        ValueError: an unknown parent link (with close names), a name the file already uses
+            for a link or that joint, or X_PF not a RigidTransform.
+    """
+    description._CheckLink(parent_link)
+    if not isinstance(name, str) or not name:
+        raise ValueError(f"the frame's name must be a non-empty string; got {name!r}")
+    if name in description.links:
+        raise ValueError(f"{description._Where()} already has a link named {name!r}; name the "
+                         "new frame otherwise")
+    joint_name = f"{name}_joint"
+    if joint_name in description.joints:
+        raise ValueError(f"{description._Where()} already has a joint named {joint_name!r}; "
+                         "name the new frame otherwise")
+    if not isinstance(X_PF, RigidTransform):
+        raise ValueError(f"the frame's pose must be a pydrake RigidTransform; got {X_PF!r}")
+    root = _Tree(description.source.encode("utf-8"), description._Where()).root
+    ET.SubElement(root, "link", {"name": name})
+    joint = ET.SubElement(root, "joint", {"name": joint_name, "type": "fixed"})
+    ET.SubElement(joint, "origin", {
+        "xyz": _FormatNumbers(X_PF.translation()),
+        "rpy": _FormatNumbers(RollPitchYaw(X_PF.rotation()).vector())})
+    ET.SubElement(joint, "parent", {"link": parent_link})
+    ET.SubElement(joint, "child", {"link": name})
+    data = ET.tostring(root, encoding="unicode").encode("utf-8")
+    return _Parse(data, description._Where(), description.base_directory, description.path,
+                  dict(description.packages))
 
 
 # ---- the chain -----------------------------------------------------------------------------
