@@ -13,14 +13,15 @@ says, per link, which shapes stand for it, from the robot's description:
   and its unit), Drake's own reading for ``.obj``/``.gltf``/``.vtk``; each times the URDF's
   ``scale``. They are registered as a Drake ``Convex`` made from those points in memory (Drake
   computes the hull: ``Convex.GetConvexHull``; no file is written). A hull covers the mesh, so
-  distances
-  to it are never larger than to the mesh; where the mesh is concave the hull is larger (a
-  gripper's open jaws become a solid block);
+  distances to it are never larger than to the mesh; where the mesh is concave the hull is
+  larger (a gripper's open jaws become a solid block);
 - ``substitute="spheres"``: every shape but a sphere (meshes and the URDF's boxes, cylinders
   and capsules alike) becomes a few spheres whose union holds its hull (:func:`SphereCover`:
-  slabs across the hull's longest axis, one sphere each). Larger than the hull (by up to
-  about a tenth of a link's thickness), but every pair with a primitive obstacle is then
-  Drake's closed form: exact, smooth distances and normals (see below);
+  a grid of cells about as wide as the shape is thick across its two longest axes, one sphere
+  each). Larger than the hull (by up to about half a cell's diagonal beyond a flat face: a
+  flat base is covered badly, an arm's link well), but every pair with a primitive obstacle is
+  then Drake's closed form: exact, smooth distances and normals (see below); more pairs to
+  compute (``DistanceQuery(closest_per_link=True)`` keeps one per link and obstacle);
 - ``substitute="none"`` drops meshes, as Drake does;
 - a link without any ``<collision>`` has no shape unless ``visual_fallback`` (then its visual
   geometry stands for it, by the same rules: e.g. the paper's robot, whose URDF has visuals

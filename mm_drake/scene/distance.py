@@ -31,15 +31,20 @@ second link),
   witness points' bias accelerations as body-fixed points (``CalcBiasTranslationalAcceleration``
   with respect to v). The approximation: the normal's turning and the witness points' sliding
   are left out. The exact d̈ adds ṅᵀ(v_Ca − v_Cb) and the sliding terms, of the order of the
-  relative tangential speed squared over the radius of curvature of the distance (for two
-  spheres of radii r_a, r_b whose centres are c apart: |v_t|²/c − r_a|ω_a × n̂|² −
-  r_b|ω_b × n̂|², which tests/test_distance.py checks the error equals). For a controller that
-  acts at 1 kHz on q̈ with ḋ measured each step, this term is a second-order correction.
+  relative tangential speed squared over the radius of curvature of the distance. For a robot
+  sphere (radius r, centre c, its link turning at ω) against a fixed convex obstacle at φ = d +
+  r from c, the error d̈ − (Jd q̈ + Jd_dot_qdot) is v_cᵀ H v_c − r|ω × n̂|² (H the Hessian of the
+  obstacle's distance field, between 0 and 1/φ across n̂), so it lies in [−r|ω × n̂|²,
+  |v_t|²/φ]; for two spheres, |v_t|²/|c − b| − r|ω × n̂|² exactly
+  (tests/test_scene_distance.py checks both). It is quadratic in the speeds: a controller
+  that bounds d̈ through this row should keep a margin for it.
 
 Accuracy (see :mod:`mm_drake.scene.collision`): a sphere against a sphere, box, cylinder or
-capsule is computed in closed form; any pair with a convex hull, box–box, box–cylinder, ... by
-FCL's GJK/EPA with Drake's 1e-6 relative tolerance. A pair whose shapes just touch (|d| < 1e-14
-on that path) has no normal: its ``nhat_W``, ``Jd`` and ``Jd_dot_qdot`` rows are NaN.
+capsule is computed in closed form, exact to round-off; any pair with a convex hull, box–box,
+box–cylinder, ... by FCL's GJK/EPA, whose distances are a few µm too large and whose normals
+(so the rows Jd) are off by up to ~1e-2 rad; sphere covers (``RobotCollisionGeometry(robot,
+"spheres")``) against primitive obstacles avoid it. A pair whose shapes just touch (|d| < 1e-14
+on the GJK path) has no normal: its ``nhat_W``, ``Jd`` and ``Jd_dot_qdot`` rows are NaN.
 
 Every call reuses the one diagram context: nothing is rebuilt, and only the pairs within the
 influence distance are read (Drake's broad phase culls the rest). A DistanceQuery is not safe
