@@ -109,6 +109,10 @@ _EXPORTS = {
     # wheels, actuator limits, the contact twin
     "DifferentialDriveWheelBase": "mm_drake.wheels.base",
     "ActuatorLimits": "mm_drake.dynamics.limits",
+    "LimitReport": "mm_drake.robots.limits",
+    "LimitError": "mm_drake.robots.limits",
+    "LimitWarning": "mm_drake.robots.limits",
+    "CalcSupportMargins": "mm_drake.robots.support",
     "ContactParameters": "mm_drake.contact.twin",
     "ContactTwin": "mm_drake.contact.twin",
     "BuildContactClosedLoop": "mm_drake.contact.closed_loop",

@@ -249,6 +249,23 @@ class Robot:
                          "FromUrdf(..., wheel_level=True)")
 
     # ---- actuator limits -------------------------------------------------------------------
+    @property
+    def gravity_compensated_joints(self) -> tuple[str, ...]:
+        """The joints whose gravity torque a passive mechanism carries (a counterbalance, e.g.
+        PR2's spring-balanced arms), by their names in the description: the effort limit of
+        such a joint bounds its motor's share, τ_j minus the joint's holding torque against
+        gravity (``mm_drake.robots.limits``). Empty unless declared
+        (:meth:`DeclareGravityCompensation`, a robot file's ``gravity_compensated_joints``)."""
+        return self.__dict__.get("_gravity_compensated_joints", ())
+
+    def DeclareGravityCompensation(self, joints: Sequence[str]) -> None:
+        """Declares :attr:`gravity_compensated_joints` (replacing any declared before): each
+        a joint of q that one actuator drives, by its description's or the model's name.
+        Raises ValueError naming a joint that is not one."""
+        from mm_drake.robots.limits import CheckGravityCompensatedJoints
+
+        self._gravity_compensated_joints = CheckGravityCompensatedJoints(self, joints)
+
     def Description(self) -> UrdfDescription:
         """The robot's description as read (a ``UrdfDescription``): its links, joints and
         their ``<limit>`` elements."""
@@ -265,20 +282,14 @@ class Robot:
         return Cached(self, "actuator_limits", self._ReadActuatorLimits)
 
     def _ReadActuatorLimits(self) -> ActuatorLimits:
-        import numpy as np
+        from mm_drake.robots.limits import ActuatorCoordinates
 
         model = self._model
-        n, m = model.num_positions(), model.num_actuators()
-        samples = [np.full(n, 0.3), np.linspace(-2.0, 2.0, n)]
-        S = [np.asarray(model.CalcS(q), dtype=float) for q in samples]
         coordinates = self._plant_positions or model.position_names()
         joints = self.Description().joints
         effort, velocity = [], []
-        for j in range(m):
-            unit = np.zeros(m)
-            unit[j] = 1.0
-            rows = [i for i in range(n) if all(np.array_equal(Si[i], unit) for Si in S)]
-            joint = joints.get(coordinates[rows[0]]) if len(rows) == 1 else None
+        for i in ActuatorCoordinates(model):
+            joint = joints.get(coordinates[i]) if i is not None else None
             limits = joint.limits if joint is not None else None
             effort.append(limits.effort if limits is not None and limits.effort else np.inf)
             velocity.append(limits.velocity if limits is not None and limits.velocity

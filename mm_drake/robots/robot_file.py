@@ -49,6 +49,12 @@ Fields (``urdf``, ``base`` and ``end_effector`` are required; the others are opt
       arm = "package://example-robot-data/robots/panda_description/urdf/panda.urdf"
       parent_link = "mount_link"
       xyz = [0.0, 0.0, 0.0]
+- ``gravity_compensated_joints`` (array of strings): joints whose gravity torque a passive
+  mechanism carries where the real robot has one (PR2's spring counterbalance of each arm's
+  ``*_shoulder_lift_joint`` and ``*_upper_arm_roll_joint``): the effort limit of such a joint
+  bounds τ_j minus its holding torque against gravity, not τ_j
+  (``Robot.DeclareGravityCompensation``, :mod:`mm_drake.robots.limits`). The dynamics are
+  unchanged: τ is the whole joint torque, the mechanism's share included.
 
 Numbers may be written ``1e-10`` in YAML too (YAML 1.1 reads that as a string; it is taken as
 the number it means, as in scenario files). Every error names the file and the field: an
@@ -98,6 +104,7 @@ ROBOT_FILE_FIELDS = {
     "end_effector_offset": _POSE,
     "end_effector_frame": _STRING,
     "mount": _MOUNT,
+    "gravity_compensated_joints": _STRINGS,
 }
 _REQUIRED = ("urdf", "base", "end_effector")
 
@@ -196,7 +203,7 @@ def LoadRobotFile(path: str | os.PathLike[str], *,
                              f"({ROBOT_FILE_FIELDS[field]}); required: {list(_REQUIRED)}")
     data = {field: _Checked(where, field, value) for field, value in data.items()}
     kwargs = {k: v for k, v in data.items()
-              if k not in ("urdf", "package_paths", "mount")}
+              if k not in ("urdf", "package_paths", "gravity_compensated_joints", "mount")}
     if task is not None:
         kwargs["task"] = task
     for key in ("wheel_joints", "point_mass_links"):
@@ -219,6 +226,12 @@ def LoadRobotFile(path: str | os.PathLike[str], *,
     if "mount" in data:
         urdf = _Mounted(where, folder, data["mount"], urdf, package_paths)
     try:
-        return FromUrdf(urdf, package_paths=package_paths or None, **kwargs)
+        robot = FromUrdf(urdf, package_paths=package_paths or None, **kwargs)
     except ValueError as err:
         raise ValueError(f"{where}: {err}") from None
+    if "gravity_compensated_joints" in data:
+        try:
+            robot.DeclareGravityCompensation(data["gravity_compensated_joints"])
+        except ValueError as err:
+            raise ValueError(f"{where}: field 'gravity_compensated_joints': {err}") from None
+    return robot

@@ -172,7 +172,9 @@ class PaperExampleRun:
 
 def Summarize(result: SimulationResult, model: MobileManipulatorModel) -> dict:
     """Numbers worth printing, JSON-ready: initial and final errors, peaks of τ, of the base's
-    speed and of λ, the minimum manipulability, the integrator's statistics.
+    speed and of λ, the minimum manipulability, the integrator's statistics, and under
+    ``"limits"`` the run's limit report (``LimitReport.AsDict``: the limits crossed, when first,
+    by how much at most, each with its unit; the support margins).
 
     Every number's SI unit is in the sibling ``"units"`` dict under the same key (a list, one
     unit per coordinate, for the vectors), and the vectors' coordinates are named in
@@ -223,6 +225,9 @@ def Summarize(result: SimulationResult, model: MobileManipulatorModel) -> dict:
         "wall_time": "s",
         "real_time_factor": "simulated s per wall-clock s",
     }
+    if result.limits is not None:
+        # The run against the robot's limits (mm_drake.robots.limits.LimitReport), units inside.
+        summary["limits"] = result.limits.AsDict()
     return summary
 
 

@@ -38,6 +38,14 @@ Where the run starts: ``q0`` (None: q = 0) and ``eta0`` (None: at rest). With
 (minimum-norm steps on the error's Jacobian, by AutoDiffXd) for the configuration whose task
 error at t = 0 is r̃₀: the error the control law drives to zero, r_d(0) − r(q0) with angles
 wrapped, and for ``"pose_so3"`` (p_d − p_WE, Log(R_d R_WEᵀ)) (position, then rotation vector).
+
+The limits of the robot's description (``limits``, one of ``mm_drake.robots.limits.LIMIT_MODES``,
+passed to ``Simulate``): by default (``"default"``) a start outside the joint limits is refused
+— q0 itself, or the configuration the search found for ``initial_task_error`` — with a
+``LimitError`` (a ValueError) naming the joint, its value and its limits, and a run that
+crosses a position, effort, speed or support limit warns; ``"warn"`` accepts such a start with
+a ``LimitWarning``, ``"error"`` also makes a crossing during the run an error, ``"ignore"``
+says nothing (the result's ``limits`` report is made in every mode).
 """
 
 from __future__ import annotations
@@ -107,6 +115,15 @@ _INITIAL_POSTURE_TOLERANCE = 1e-10
 _INITIAL_POSTURE_ITERATIONS = 50
 
 
+def _Thawed(value):
+    """Tuples back to lists and dicts copied, recursively (what a QpOptions reads)."""
+    if isinstance(value, dict):
+        return {k: _Thawed(v) for k, v in value.items()}
+    if isinstance(value, tuple):
+        return [_Thawed(v) for v in value]
+    return value
+
+
 def _Circle():
     return {"kind": "circle", "center": (0.0, 0.0), "radius": 1.0, "period": 20.0,
             "heading": "tangent"}
@@ -146,7 +163,15 @@ class Scenario:
     posture error r̃(0) to start from; q0 is then the search's seed), ``integrator``,
     ``accuracy``, ``duration`` [s], ``log_period`` [s] (None: no loggers), ``desired_input``
     and ``controller_options`` (more keywords of ``TaskSpaceController``, from
-    :data:`CONTROLLER_OPTIONS`, e.g. the ``"joint_limits"`` null space's ``limit_gain``).
+    :data:`CONTROLLER_OPTIONS`, e.g. the ``"joint_limits"`` null space's ``limit_gain``),
+    ``limits`` (what is done about the limits of the robot's description: ``"default"``,
+    ``"error"``, ``"warn"`` or ``"ignore"``; see the module docstring), ``controller``
+    (``"analytic"``, eqs. 9-11, or ``"qp"``, the whole-body QP that keeps the robot's limits:
+    ``BuildClosedLoop``'s), ``control_period`` [s] (a sampled controller's period; None: the
+    continuous analytic law, or the QP's default 1 ms), ``qp`` (the QP's options,
+    ``mm_drake.control.qp.QpOptions`` as a table, e.g. ``{"friction": {"mu": 0.5}}``) and
+    ``scene`` (a scene file whose obstacles the QP keeps its distance from; relative to the
+    scenario file's folder).
     """
 
     robot: str = "pioneer"
@@ -169,6 +194,11 @@ class Scenario:
     log_period: float | None = 0.01
     desired_input: str = "stacked"
     controller_options: dict = field(default_factory=dict)
+    limits: str = "default"
+    controller: str = "analytic"
+    control_period: float | None = None
+    qp: dict = field(default_factory=dict)
+    scene: str | None = None
 
     def __post_init__(self):
         for f in fields(self):
@@ -184,8 +214,27 @@ class Scenario:
         Positive("controller_mass_scale", self.controller_mass_scale, owner="Scenario")
         NonNegative("null_space_damping", self.null_space_damping, "1/s", owner="Scenario")
         Positive("damping_ratio", self.damping_ratio, owner="Scenario")
+        from mm_drake.robots.limits import CheckLimitMode
+
+        CheckLimitMode(self.limits, owner="Scenario")
         if self.log_period is not None:
             Positive("log_period", self.log_period, "s", owner="Scenario")
+        from mm_drake.systems.closed_loop import CONTROLLERS
+
+        if self.controller not in CONTROLLERS:
+            raise ValueError(f"Scenario: controller must be one of {list(CONTROLLERS)}; got "
+                             f"{self.controller!r}")
+        if self.control_period is not None:
+            Positive("control_period", self.control_period, "s", owner="Scenario")
+        if not isinstance(self.qp, dict):
+            raise ValueError(f"Scenario: qp must be a table of QP options; got {self.qp!r}")
+        if self.controller != "qp" and (self.qp or self.scene is not None):
+            raise ValueError("Scenario: qp options and a scene are for controller = 'qp'; got "
+                             f"controller = {self.controller!r}")
+        if self.qp:
+            self.QpOptions()  # refuses unknown or bad options, naming them
+        if self.scene is not None and (not isinstance(self.scene, str) or not self.scene):
+            raise ValueError(f"Scenario: scene must be a scene file's path; got {self.scene!r}")
         unknown = sorted(set(self.controller_options) - set(CONTROLLER_OPTIONS)) if isinstance(
             self.controller_options, dict) else None
         if unknown is None or unknown:
@@ -222,6 +271,27 @@ class Scenario:
     def AsDict(self) -> dict:
         """The fields as plain data."""
         return asdict(self)
+
+    def QpOptions(self):
+        """The QP's options (``mm_drake.control.qp.QpOptions``) the ``qp`` field describes, with
+        the scenario's ``control_period`` as its period where given."""
+        from mm_drake.control.qp import QpOptions
+
+        data = _Thawed(self.qp)
+        if self.control_period is not None:
+            if "period" in data and data["period"] != self.control_period:
+                raise ValueError(f"Scenario: qp.period {data['period']!r} s and control_period "
+                                 f"{self.control_period!r} s differ; give one of them")
+            data["period"] = self.control_period
+        return QpOptions.FromDict(data, where="Scenario: qp")
+
+    def MakeScene(self):
+        """The ``mm_drake.scene.Scene`` of the ``scene`` file (None without one)."""
+        if self.scene is None:
+            return None
+        from mm_drake.scene import LoadScene
+
+        return LoadScene(self.scene)
 
     def Gains(self) -> tuple:
         """(K_p, K_d) as given, or from ω_n and ζ: (ω_n², 2 ζ ω_n) (numbers, times I)."""
@@ -325,12 +395,17 @@ class Scenario:
         controller_dynamics = (None if self.controller_mass_scale == 1.0 else
                                robot.MakeDynamics(mass_scale=self.controller_mass_scale))
         Kp, Kd = self.Gains()
+        sampled = {}
+        if self.controller == "qp":
+            sampled = {"controller": "qp", "qp": self.QpOptions(), "scene": self.MakeScene()}
+        elif self.control_period is not None:
+            sampled = {"control_period": self.control_period}
         return BuildClosedLoop(
             robot, self.MakeTrajectory(robot.model), Kp, Kd,
             controller_dynamics=controller_dynamics, null_space=self.null_space,
             null_space_damping=self.null_space_damping,
             manipulability_gain=self.manipulability_gain, log_period=self.log_period,
-            desired_input=self.desired_input, **self.controller_options)
+            desired_input=self.desired_input, **sampled, **self.controller_options)
 
     def Run(self, robot: Robot | None = None, **simulate_options: object) -> SimulationResult:
         """Builds and simulates the scenario; returns the ``SimulationResult``
@@ -339,12 +414,31 @@ class Scenario:
 
     def RunClosedLoop(self, closed_loop: ClosedLoop,
                       **simulate_options: object) -> SimulationResult:
-        """Simulates ``closed_loop`` (from :meth:`Build`) from the scenario's initial state."""
+        """Simulates ``closed_loop`` (from :meth:`Build`) from the scenario's initial state,
+        with the scenario's ``limits`` (unless ``simulate_options`` gives them).
+
+        Raises:
+            LimitError: a start outside the limits of the robot's description (the message
+                says which field it came from: q0, or the search for initial_task_error), or
+                what ``Simulate`` raises.
+        """
+        from mm_drake.robots.limits import LimitError
         from mm_drake.systems.closed_loop import Simulate
 
         q0, eta0 = self.InitialState(closed_loop.model, closed_loop.trajectory)
-        return Simulate(closed_loop, self.duration, q0=q0, eta0=eta0,
-                        integrator=self.integrator, accuracy=self.accuracy, **simulate_options)
+        simulate_options.setdefault("limits", self.limits)
+        try:
+            return Simulate(closed_loop, self.duration, q0=q0, eta0=eta0,
+                            integrator=self.integrator, accuracy=self.accuracy,
+                            **simulate_options)
+        except LimitError as err:
+            if err.result is not None:
+                raise  # a crossing during the run: Simulate's message says it all
+            where = ("starting from the configuration found for initial_task_error = "
+                     f"{list(self.initial_task_error)} (q0 was the search's seed)" if
+                     self.initial_task_error is not None else "starting from its q0")
+            raise LimitError(f"Scenario, {where}: {err}; the scenario's field 'limits' is "
+                             f"{simulate_options['limits']!r}", problems=err.problems) from None
 
 
 # ---- scenario files --------------------------------------------------------------------------
@@ -354,6 +448,8 @@ _STRING, _NUMBER, _OPTIONAL_NUMBER, _VECTOR, _GAIN, _TABLE, _TRAJECTORY = (
     f"an array of numbers or {NONE_TEXT!r}",
     f"a number, an array of numbers, an array of arrays of numbers, or {NONE_TEXT!r}",
     "a table", "a table with a 'kind' (one of " + ", ".join(sorted(TRAJECTORY_KINDS)) + ")")
+
+_SCENE_PATH = f"a scene file's path or {NONE_TEXT!r}"
 
 #: The fields of a scenario file and what each holds.
 SCENARIO_FIELDS = {
@@ -377,12 +473,18 @@ SCENARIO_FIELDS = {
     "log_period": _OPTIONAL_NUMBER,
     "desired_input": _STRING,
     "controller_options": _TABLE,
+    "limits": _STRING,
+    "controller": _STRING,
+    "control_period": _OPTIONAL_NUMBER,
+    "qp": _TABLE,
+    "scene": _SCENE_PATH,
 }
 # Range checks of the numbers, so that the message names the field: (minimum, strict, unit).
 _RANGES = {"duration": (0.0, True, "s"), "accuracy": (0.0, True, ""),
            "controller_mass_scale": (0.0, True, ""), "natural_frequency": (0.0, True, "rad/s"),
            "damping_ratio": (0.0, True, ""), "log_period": (0.0, True, "s"),
-           "null_space_damping": (0.0, False, "1/s"), "manipulability_gain": (0.0, False, "")}
+           "null_space_damping": (0.0, False, "1/s"), "manipulability_gain": (0.0, False, ""),
+           "control_period": (0.0, True, "s")}
 assert set(SCENARIO_FIELDS) == {f.name for f in fields(Scenario)}
 
 
@@ -408,6 +510,12 @@ def _CheckField(name, value, where):
         return WrongField(where, name, expected, value)
 
     if expected == _STRING:
+        if not isinstance(value, str) or not value.strip():
+            raise Wrong()
+        return value
+    if expected == _SCENE_PATH:
+        if _IsNone(value):
+            return None
         if not isinstance(value, str) or not value.strip():
             raise Wrong()
         return value
@@ -467,6 +575,9 @@ def ScenarioFromDict(data: dict, where: str = "scenario", base: Scenario | None 
             path = Path(robot).expanduser()
             if not path.is_absolute():
                 values["robot"] = str((Path(folder) / path).resolve())
+    scene = values.get("scene")
+    if scene is not None and folder is not None and not Path(scene).expanduser().is_absolute():
+        values["scene"] = str((Path(folder) / Path(scene).expanduser()).resolve())
     merged = {**(base.AsDict() if base is not None else {}), **values}
     if "natural_frequency" in values and values["natural_frequency"] is not None:
         if "Kp" not in values and "Kd" not in values:

@@ -18,6 +18,7 @@ Units are SI (m, rad, s, N, N m).
 from __future__ import annotations
 
 import csv
+import json
 import os
 import time
 from collections.abc import Callable
@@ -37,6 +38,14 @@ from pydrake.systems.primitives import LogVectorOutput
 from mm_drake.control.task_space import DEFAULT_NULL_SPACE
 from mm_drake.dynamics.reduced import ReducedDynamics
 from mm_drake.kinematics.units import SignalUnits
+from mm_drake.robots.limits import (
+    CheckLimitMode,
+    Enforce,
+    GravityProblems,
+    LimitReport,
+    ReportLimits,
+    StartProblems,
+)
 from mm_drake.robots.robot import Robot
 from mm_drake.systems.controller import TaskSpaceController
 from mm_drake.systems.desired import DesiredPostureSource
@@ -287,7 +296,14 @@ class SimulationResult:
     (p_d − p_WE, Log(R_d R_WEᵀ))), ``posture_error_rate`` (ė, N × p),
     ``tau`` (N, m), ``lambda_`` (N, k; the constraint force λ, N), ``manipulability`` (N,),
     and, for a controller with actuator limits, ``limit_scale`` (N,; the scale s of
-    ``mm_drake.control.limits``, 1 where no limit is active; None otherwise).
+    ``mm_drake.control.limits``, 1 where no limit is active; None otherwise); for a robot with
+    a support polygon (``mm_drake.robots.support``), ``support_margin`` (N,; m: the centre of
+    mass's signed distance from the polygon's boundary, > 0 inside) and, from 3 samples on,
+    ``zmp_margin`` (N,; m: the zero-moment point's); None otherwise.
+    ``limits``: the run against the limits of the robot's description (a
+    ``mm_drake.robots.limits.LimitReport``: which joint left its position limits and when
+    first, the largest excess per joint, the same for efforts and speeds, the support margins;
+    None only for a result not made by :func:`Simulate`).
     ``stats``: the integrator and its statistics (``steps``, ``derivative_evaluations``,
     ``wall_time`` [s] of ``AdvanceTo``, ``real_time_factor`` = simulated / wall time, step
     sizes, error-control shrinkages) and the settings used. ``names``: the coordinates' names
@@ -313,24 +329,32 @@ class SimulationResult:
     names: dict = field(default_factory=dict)
     units: dict = field(default_factory=dict)
     limit_scale: np.ndarray | None = None
+    support_margin: np.ndarray | None = None
+    zmp_margin: np.ndarray | None = None
+    limits: LimitReport | None = None
 
     _ARRAYS = ("times", "q", "eta", "r", "rdot", "r_d", "rdot_d", "rddot_d", "tau", "lambda_",
                "manipulability", "posture_error", "posture_error_rate")
 
     def Arrays(self) -> dict:
         """The arrays by name (``lambda`` for ``lambda_``; ``limit_scale`` only for a run with
-        actuator limits)."""
+        actuator limits, ``support_margin`` and ``zmp_margin`` only where computed)."""
         arrays = {("lambda" if k == "lambda_" else k): getattr(self, k) for k in self._ARRAYS}
-        if self.limit_scale is not None:
-            arrays["limit_scale"] = self.limit_scale
+        for key in ("limit_scale", "support_margin", "zmp_margin"):
+            if getattr(self, key) is not None:
+                arrays[key] = getattr(self, key)
         return arrays
 
     def SaveNpz(self, path: str | os.PathLike[str]) -> Path:
         """Writes every array and the stats (as 0-d arrays named ``stats_<key>``, strings
-        included) to a compressed ``.npz``; returns the path."""
+        included) to a compressed ``.npz``, and the limit report as strict JSON text in the 0-d
+        string array ``limits`` (``json.loads(str(np.load(path)["limits"]))``); returns the
+        path."""
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         data = dict(self.Arrays())
+        if self.limits is not None:
+            data["limits"] = np.asarray(json.dumps(self.limits.AsDict(), allow_nan=False))
         for key, value in self.stats.items():
             data[f"stats_{key}"] = np.asarray(value)
         for key, value in self.names.items():
@@ -425,7 +449,7 @@ def Simulate(closed_loop: ClosedLoop, duration: float, *, q0: npt.ArrayLike,
              accuracy: float = 1e-6, max_step: float | None = None,
              progress: Callable[[float, float], object] | None = None,
              max_derivative_evaluations: int | None = None,
-             max_wall_time: float | None = None) -> SimulationResult:
+             max_wall_time: float | None = None, limits: str = "default") -> SimulationResult:
     """Simulates the closed loop from t = 0 to ``duration`` with Drake's ``Simulator``.
 
     Args:
@@ -447,9 +471,36 @@ def Simulate(closed_loop: ClosedLoop, duration: float, *, q0: npt.ArrayLike,
             more steps than its duration suggests; this keeps such a run from going on unseen.
         max_wall_time: None (no limit) or the most wall-clock seconds ``AdvanceTo`` may take,
             checked after every step in the same way.
+        limits: what is done about the limits of the robot's description
+            (``mm_drake.robots.limits``): ``"default"`` refuses a start outside them and warns
+            after a run that crossed them; ``"error"`` refuses both (the run's crossings raise
+            after it, the result attached); ``"warn"`` warns about both; ``"ignore"`` says
+            nothing. The result's ``limits`` report is made whatever the mode.
 
     Both budgets are checked by the Simulator's monitor, once per step (with no budget and no
     ``progress`` there is no monitor at all).
+
+    Limits. The ideal plant has no joint-limit forces and the controller cannot keep a limit,
+    so they are checked around the run, independently of the controller:
+
+    - before it: q0 against ``robot.position_limits()`` (not the base's planar pose x, y, φ),
+      each joint the robot holds fixed (locked, or welded off the chain) against its own, and,
+      for a controller with actuator limits, the effort that holds q0 against gravity against
+      the controller's effort limits (a joint that gravity alone pushes past its limit gives way
+      from t = 0: a warning, or with ``limits="error"`` a refusal, before anything runs);
+    - after it, from the logged samples (q, η, τ as ``ClosedLoop.CalcSignals`` gives them):
+      the first logged time and the coordinate that left its position limits, its largest
+      excess, the same for |η| beyond the velocity limits and |τ| (less a declared passive
+      gravity compensation, ``Robot.gravity_compensated_joints``) beyond the effort limits of
+      ``robot.ActuatorLimits()``, and the support margins (``support_margin``, ``zmp_margin``)
+      where the robot has a support polygon. A crossing is known only at the logged samples:
+      its first time is the first sample outside (the crossing happened within one log period
+      before it).
+
+    ``limits="error"`` raises after the run, not at the first crossing: the check reads the
+    logged samples, not the integrator's steps, so it costs the run nothing and sees the
+    controller from outside; the error carries the whole report (every joint, the largest
+    excesses) and the result, to look at what happened.
 
     Raises:
         ValueError: a bad duration, initial state, integrator name or accuracy; a trajectory
@@ -457,6 +508,13 @@ def Simulate(closed_loop: ClosedLoop, duration: float, *, q0: npt.ArrayLike,
             signal or a time outside the trajectory (the message names the port and time).
         SimulationBudgetError: a budget was used up (the message says how far the run got,
             what it used and how to raise the budget).
+        mm_drake.robots.limits.LimitError: (a ValueError) a limit of the robot's description
+            refused: a start outside them (modes ``"default"`` and ``"error"``), gravity beyond
+            the controller's effort limits at the start, or a crossing during the run (mode
+            ``"error"``; ``err.result`` and ``err.report`` hold the run).
+
+    Warns:
+        mm_drake.robots.limits.LimitWarning: what ``limits`` does not refuse (above).
     """
     model = closed_loop.model
     n, m = model.num_positions(), model.num_actuators()
@@ -473,6 +531,7 @@ def Simulate(closed_loop: ClosedLoop, duration: float, *, q0: npt.ArrayLike,
         raise ValueError(f"progress must be a callable (t, duration); got {progress!r}")
     max_evaluations = _Budget("max_derivative_evaluations", max_derivative_evaluations, int)
     max_wall_time = _Budget("max_wall_time", max_wall_time, float)
+    limits = CheckLimitMode(limits, "Simulate")
     trajectory = closed_loop.trajectory
     hold = bool(getattr(trajectory, "hold", False))
     if not hold:
@@ -484,6 +543,15 @@ def Simulate(closed_loop: ClosedLoop, duration: float, *, q0: npt.ArrayLike,
                 f"{duration!r} s), simulate less, or build it with hold=True to hold its end "
                 f"values ({trajectory!r})"
             )
+
+    robot = closed_loop.robot
+    accepted = StartProblems(robot, q0)
+    Enforce(accepted, limits, "start")
+    controller_limits = getattr(closed_loop.controller, "actuator_limits", None)
+    if controller_limits is not None:
+        gravity = GravityProblems(robot, q0, controller_limits, closed_loop.plant_dynamics)
+        Enforce(gravity, limits, "before_run")
+        accepted += gravity
 
     diagram = closed_loop.diagram
     simulator = Simulator(diagram)
@@ -589,9 +657,39 @@ def Simulate(closed_loop: ClosedLoop, duration: float, *, q0: npt.ArrayLike,
         units["limit_scale"] = "-"
         stats["limit_active_fraction"] = float(np.mean(signals["limit_scale"] < 1.0))
         stats["smallest_limit_scale"] = float(np.min(signals["limit_scale"]))
-    return SimulationResult(
+    start_limits = time.perf_counter()
+    report = _LimitReport(closed_loop, times, state[:, :n], state[:, n:], signals["tau"],
+                          accepted)
+    stats["limits_wall_time"] = time.perf_counter() - start_limits
+    support = report.support
+    if support is not None:
+        units["support_margin"] = "m"
+        if support.zmp_margin is not None:
+            units["zmp_margin"] = "m"
+    result = SimulationResult(
         times=times, q=state[:, :n], eta=state[:, n:], r=Rows("r"), rdot=Rows("rdot"),
         r_d=Rows("r_d"), rdot_d=Rows("rdot_d"), rddot_d=Rows("rddot_d"), tau=Rows("tau"),
         lambda_=Rows("lambda"), manipulability=Rows("manipulability"),
         posture_error=Rows("posture_error"), posture_error_rate=Rows("posture_error_rate"),
-        stats=stats, names=names, units=units, limit_scale=signals.get("limit_scale"))
+        stats=stats, names=names, units=units, limit_scale=signals.get("limit_scale"),
+        support_margin=None if support is None else support.com_margin,
+        zmp_margin=None if support is None else support.zmp_margin, limits=report)
+    Enforce(report.Describe(), limits, "run", report=report, result=result)
+    return result
+
+
+def _LimitReport(closed_loop, times, q, eta, tau, accepted) -> LimitReport:
+    """The run's limit report (``mm_drake.robots.limits.ReportLimits``) with its support
+    margins where the robot has a support polygon (else the reason it has none)."""
+    from mm_drake.robots.support import CalcSupportMargins, SupportPolygonOf
+
+    robot = closed_loop.robot
+    support = note = None
+    try:
+        SupportPolygonOf(robot)
+    except ValueError as err:
+        note = str(err)
+    else:
+        support = CalcSupportMargins(robot, times, q, eta)
+    return ReportLimits(robot, times, q, eta, tau, dynamics=closed_loop.plant_dynamics,
+                        support=support, support_note=note, start=accepted)
