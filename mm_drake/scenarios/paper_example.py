@@ -228,6 +228,8 @@ def Summarize(result: SimulationResult, model: MobileManipulatorModel) -> dict:
     if result.limits is not None:
         # The run against the robot's limits (mm_drake.robots.limits.LimitReport), units inside.
         summary["limits"] = result.limits.AsDict()
+        summary["units"]["limits"] = ("each crossing's own 'unit' (m, rad, m/s, rad/s, N, N m); "
+                                      "s for its times; m for the support margins")
     return summary
 
 
