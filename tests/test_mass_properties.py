@@ -186,3 +186,25 @@ def test_not_a_urdf_left_to_drake(tmp_path):
     sdf = tmp_path / "model.sdf"
     sdf.write_text('<?xml version="1.0"?><sdf version="1.7"><model name="m"/></sdf>')
     assert ValidateUrdfMassProperties(sdf) == {}
+
+
+def test_every_non_physical_inertia_is_named_at_once(tmp_path, urdf_text):
+    """Two bad links: one error, on one line, naming both with their numbers; the same links
+    from NonPhysicalInertias (which the repairs of FromUrdf start from)."""
+    from mm_drake.dynamics.mass_properties import NonPhysicalInertias
+
+    flat = LINK4_INERTIA.replace('ixx="0.0005"', 'ixx="0.01"')  # I3 = 0.01 > 0.0025 + 0.0025
+    text = urdf_text.replace(LINK4_INERTIA, flat)
+    link5 = 'iyy="0.0020482666666666667" iyz="0"'  # link5's inertia in the URDF
+    assert text.count(link5) == 1
+    text = text.replace(link5, 'iyy="-0.0020482666666666667" iyz="0"')
+    path = tmp_path / "two_bad.urdf"
+    path.write_text(text)
+    with pytest.raises(ValueError) as error:
+        ValidateUrdfMassProperties(path)
+    message = str(error.value)
+    assert message.startswith(f"{path}: 2 links have an inertia no body can have (link4, link5): ")
+    assert "link 'link4': the inertia (ixx=0.01, " in message and "triangle inequality" in message
+    assert "link 'link5': the inertia (" in message and "not positive semidefinite" in message
+    assert "\n" not in message and message.count(str(path)) == 1
+    assert list(NonPhysicalInertias(text, path)) == ["link4", "link5"]

@@ -338,12 +338,47 @@ def test_a_support_on_one_line_and_a_wheel_off_the_floor_get_warnings(tmp_path):
                    wheel_joints=["left_joint", "right_joint"])
     assert _NoWarnings(lambda: FromUrdf(_Cart(tmp_path), **options)).Support().margin > 0.0
     with pytest.warns(RobotDescriptionWarning, match=r"ground contacts \(left, right\) lie on "
-                                                     r"one line"):
+                                                     r"one line \(or in one point\)"):
         robot = FromUrdf(_Cart(tmp_path, caster=False), **options)
     assert robot.Support().degenerate and math.isnan(robot.Support().margin)
-    with pytest.warns(RobotDescriptionWarning, match=r"the driven wheel 'left' \(joint "
-                                                     r"'left_joint'\) does not touch the floor"):
-        FromUrdf(_Cart(tmp_path, caster_drop=0.01), **options)
+    # A caster 1 cm lower than the wheels: the base stands on it alone.
+    with pytest.warns(RobotDescriptionWarning) as caught:
+        robot = FromUrdf(_Cart(tmp_path, caster_drop=0.01), **options)
+    messages = [str(w.message) for w in caught]
+    assert messages == list(robot.description_warnings) and len(messages) == 3
+    assert "ground contacts (caster) lie on one line (or in one point)" in messages[0]
+    for wheel, message in zip(("left", "right"), messages[1:]):
+        assert f"the driven wheel {wheel!r} (joint '{wheel}_joint') does not touch the floor" \
+            in message
+
+
+def test_the_pmb2_base_is_made_of_pals_figures():
+    """Every link and joint of pmb2_base.urdf that TIAGo's file has carries TIAGo's numbers
+    (mass, centre of mass, inertia, geometry; joint type, origin, axis, limits), π/2 written to
+    double precision where the file writes 1.57079632679; the rest is the mount frame."""
+    tiago = ReadUrdfDescription(ResolveUrdfPath(
+        ERD + "tiago_description/robots/tiago_no_hand.urdf"))
+    base = ReadUrdfDescription(PMB2_BASE_URDF)
+    assert set(base.links) - set(tiago.links) == {"mount_link"}
+    assert base.total_mass() == pytest.approx(32.72302, rel=1e-15)
+    for name, link in base.links.items():
+        if name == "mount_link":
+            continue
+        theirs = tiago.links[name]
+        assert (link.mass, link.inertial_xyz, link.inertia) == \
+            (theirs.mass, theirs.inertial_xyz, theirs.inertia), name
+        for ours, published in zip(link.collisions, theirs.collisions, strict=True):
+            assert (ours.kind, ours.radius, ours.length, ours.filename) == \
+                (published.kind, published.radius, published.length, published.filename)
+    for name, joint in base.joints.items():
+        if name == "mount_joint":
+            continue
+        theirs = tiago.joints[name]
+        assert (joint.type, joint.parent, joint.child, joint.xyz, joint.limits) == \
+            (theirs.type, theirs.parent, theirs.child, theirs.xyz, theirs.limits), name
+        np.testing.assert_allclose(joint.rpy, theirs.rpy, rtol=0, atol=5e-12)  # 1.57079632679
+        if joint.is_moving:
+            assert joint.axis == theirs.axis
 
 
 # ---- composing a mobile manipulator --------------------------------------------------------------

@@ -541,9 +541,9 @@ def _BaseWarnings(robot: UrdfRobot, base_kind: str | None) -> list[str]:
     if support is not None:
         links = ", ".join(support.contact_links)
         if support.degenerate:
-            out.append(f"{where}: the base's ground contacts ({links}) lie on one line: they "
-                       "give no support polygon, and the robot would tip over about it (are "
-                       "casters missing from the description?)")
+            out.append(f"{where}: the base's ground contacts ({links}) lie on one line (or in "
+                       "one point): they give no support polygon, and the robot would tip over "
+                       "(are casters missing from the description?)")
         elif support.margin < 0.0:
             out.append(
                 f"{where}: at the home configuration (every joint at 0 or its nearest limit) "

@@ -32,6 +32,7 @@ from __future__ import annotations
 import copy
 import hashlib
 import os
+import tempfile
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -246,7 +247,16 @@ def MountArm(arm_urdf: str | os.PathLike[str], base_urdf: str | os.PathLike[str]
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         if not (out is None and path.is_file() and path.read_text() == text):
-            path.write_text(text, encoding="utf-8")
+            # Whole or not at all (another process may be reading it: campaign workers loading
+            # the same robot file): a temporary file in the folder, then renamed.
+            with tempfile.NamedTemporaryFile("w", encoding="utf-8", dir=path.parent,
+                                             suffix=".tmp", delete=False) as handle:
+                handle.write(text)
+            try:
+                os.replace(handle.name, path)
+            finally:
+                if os.path.exists(handle.name):
+                    os.unlink(handle.name)
     except OSError as err:
         raise ValueError(f"MountArm: cannot write {str(path)!r} ({err.strerror or err})") \
             from None

@@ -65,6 +65,8 @@ if TYPE_CHECKING:
 
 __all__ = [
     "INERTIA_REPAIRS",
+    "FormatRemoved",
+    "InertiaFromGeometry",
     "InertiaRepair",
     "RepairInertias",
     "WithoutWhatDrakeIgnores",

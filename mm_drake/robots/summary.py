@@ -109,8 +109,9 @@ class RobotSummary:
         for repaired in self.repaired:
             lines.append(f"  repaired inertia: {repaired}")
         if self.removed:
-            lines.append("  removed (Drake's parser ignores them): "
-                         + ", ".join(f"{count} {what}" for what, count in self.removed.items()))
+            from mm_drake.robots.repairs import FormatRemoved
+
+            lines.append(f"  removed (Drake's parser ignores them): {FormatRemoved(self.removed)}")
         if self.support is not None:
             lines.append(f"  support: {self.support}")
         for warning in self.warnings:

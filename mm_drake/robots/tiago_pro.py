@@ -20,7 +20,8 @@ The description is ``tiago_pro.urdf`` of the example-robot-data package
 - repaired: nothing (every inertia of the file is physical).
 - ``angle_snap = 1e-10`` rad: the file writes π/2 as 1.5707963267949 or 1.57079632679489 in the
   arm's joint origins (within 4e-14 of π/2); snapped in the model and in Drake's plant alike,
-  as for TIAGo. Origins written 1.5708 or 3.14 (7e-6 and 1.6e-3 off) are kept as written.
+  as for TIAGo. Origins written 1.5708 or 3.14 (3.7e-6 and 1.6e-3 rad off) are kept as
+  written.
 """
 
 from __future__ import annotations
