@@ -153,7 +153,7 @@ def test_joint_limits_hold_and_the_analytic_law_crosses_them(tiago, tiago_loweri
         loop = BuildClosedLoop(tiago, tiago_lowering, 4.0, 4.0, null_space="damping",
                                desired_input="stacked", controller=controller,
                                control_period=1e-3)
-        runs[controller] = _Quiet(Simulate, loop, 3.0, q0=TIAGO_Q0)
+        runs[controller] = _Quiet(Simulate, loop, 4.0, q0=TIAGO_Q0)
     assert runs["analytic"].q[:, 3].min() < -0.1
     q = runs["qp"].controller_records["x"][:, :tiago.model.num_positions()]
     joints = np.isfinite(lower) & np.isfinite(upper)

@@ -14,6 +14,7 @@ rate would be.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
@@ -24,6 +25,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
 from mm_drake.contact.twin import MONITOR_FIELDS, ContactTwin
+from mm_drake.control.qp import DEFAULT_CONTROL_PERIOD, QpOptions
 from mm_drake.control.task_space import DEFAULT_NULL_SPACE
 from mm_drake.robots.robot import Robot
 from mm_drake.systems.controller import TaskSpaceController
@@ -88,6 +90,9 @@ class ContactResult:
     limit_scale: np.ndarray | None = None
     plant_positions: np.ndarray | None = None
     stats: dict = field(default_factory=dict)
+    #: The QP's records, every step (``mm_drake.systems.sampled.ReadRecords``); None for the
+    #: analytic law.
+    controller_records: dict | None = None
 
     def Wheel(self, side: int, name: str) -> np.ndarray:
         """One monitor field of the left (0) or right (1) wheel."""
@@ -102,18 +107,36 @@ def BuildContactClosedLoop(robot: Robot, trajectory: Trajectory, Kp: npt.ArrayLi
                            Kd: npt.ArrayLike, *, parameters: ContactParameters | None = None,
                            controller_dynamics: ReducedDynamics | None = None,
                            null_space: str = DEFAULT_NULL_SPACE, log_period: float = 0.01,
-                           **controller_options) -> ContactClosedLoop:
+                           controller: str = "analytic", qp: QpOptions | None = None,
+                           scene: object = None, **controller_options) -> ContactClosedLoop:
     """The twin of ``robot`` under the task-space controller (see the module docstring).
 
     Args are those of ``BuildClosedLoop`` (the controller's options: ``null_space``,
-    ``actuator_limits``, ...), and ``parameters``: the twin's :class:`ContactParameters`.
-    ``log_period`` [s] must be a multiple of the plant's step."""
-    twin = ContactTwin(robot, parameters)
+    ``actuator_limits``, ...; ``controller="qp"`` with its ``qp`` options and ``scene``), and
+    ``parameters``: the twin's :class:`ContactParameters`. ``log_period`` [s] must be a
+    multiple of the plant's step. The QP runs at the twin's step (its ``qp.period`` must be
+    that step or left at its default): the discrete plant holds τ over each step, as it holds
+    the analytic law's, and the scene's obstacles are real collision geometry in the twin."""
+    if controller not in ("analytic", "qp"):
+        raise ValueError(f"controller must be 'analytic' or 'qp'; got {controller!r}")
+    if controller == "analytic" and (qp is not None or scene is not None):
+        raise ValueError("qp options and a scene are for controller='qp'")
+    twin = ContactTwin(robot, parameters) if scene is None else ContactTwin(
+        robot, parameters, scene=scene)
     log_period = Positive("log_period", log_period, "s")
-    steps = log_period / twin.parameters.time_step
+    step = twin.parameters.time_step
+    steps = log_period / step
     if abs(steps - round(steps)) > 1e-9 * steps:
         raise ValueError(f"log_period {log_period!r} s must be a multiple of the twin's time "
-                         f"step {twin.parameters.time_step!r} s")
+                         f"step {step!r} s")
+    if controller == "qp":
+        if qp is None:
+            qp = QpOptions(period=step)
+        elif qp.period != step:
+            if qp.period != DEFAULT_CONTROL_PERIOD:
+                raise ValueError(f"the QP's period {qp.period!r} s must be the twin's time step "
+                                 f"{step!r} s (the plant holds τ over its step)")
+            qp = dataclasses.replace(qp, period=step)
     model = robot.model
     if trajectory.rows() != model.num_task_coordinates():
         raise ValueError(f"the trajectory has {trajectory.rows()} rows but the model's task "
@@ -124,9 +147,18 @@ def BuildContactClosedLoop(robot: Robot, trajectory: Trajectory, Kp: npt.ArrayLi
     plant, scene_graph = twin.AddToBuilder(builder)
     state_map = builder.AddNamedSystem("state_map", twin.MakeStateMap())
     monitor = builder.AddNamedSystem("wheel_monitor", twin.MakeContactMonitor())
-    controller = builder.AddNamedSystem("controller", TaskSpaceController(
-        robot, Kp, Kd, dynamics=controller_dynamics, null_space=null_space,
-        desired_input="stacked", **controller_options))
+    controller_kind = controller
+    if controller == "qp":
+        from mm_drake.systems.sampled import QpTaskSpaceController
+
+        system = QpTaskSpaceController(robot, Kp, Kd, options=qp, dynamics=controller_dynamics,
+                                       null_space=null_space, scene=scene, hold=False,
+                                       **controller_options)
+    else:
+        system = TaskSpaceController(robot, Kp, Kd, dynamics=controller_dynamics,
+                                     null_space=null_space, desired_input="stacked",
+                                     **controller_options)
+    controller = builder.AddNamedSystem("controller", system)
     source = builder.AddNamedSystem("desired_posture", DesiredPostureSource(trajectory))
     builder.Connect(plant.get_state_output_port(), state_map.get_input_port(0))
     builder.Connect(state_map.get_output_port(0), controller.GetInputPort("plant_state"))
@@ -143,6 +175,9 @@ def BuildContactClosedLoop(robot: Robot, trajectory: Trajectory, Kp: npt.ArrayLi
         "wheels": LogVectorOutput(monitor.get_output_port(0), builder, log_period),
         "plant_state": LogVectorOutput(plant.get_state_output_port(), builder, log_period),
     }
+    if controller_kind == "qp":
+        # Every step's record (what the QP chose and which constraints were active).
+        loggers["record"] = LogVectorOutput(controller.GetOutputPort("record"), builder, step)
     diagram = builder.Build()
     diagram.set_name("contact_closed_loop")
     return ContactClosedLoop(diagram=diagram, plant=plant, scene_graph=scene_graph, twin=twin,
@@ -198,20 +233,34 @@ def SimulateContact(closed_loop: ContactClosedLoop, duration: float, *, q0: npt.
     plant_state = logs["plant_state"].data().T
     z_index = closed_loop.twin.root_body.floating_positions_start() + 6
     controller = closed_loop.controller
-    control = controller.GetControlFunction()
-    ws = closed_loop.controller_dynamics.CreateWorkspace()
     plant_dynamics = robot.MakeDynamics()
     lam_fn = plant_dynamics.ConstraintForceFunction()
     ws_p = plant_dynamics.CreateWorkspace()
     outputs = model.GetCompiledPlantOutputs()
     taus, errors, scales, rs, lams = [], [], [], [], []
-    for x, d in zip(X.tolist(), desired.tolist()):
-        out = control(ws, x[:n], x[n:], d[:p], d[p:2 * p], d[2 * p:])
-        taus.append(out[0])
-        errors.append(out[1])
-        scales.append(out[6])
-        rs.append(outputs(x[:n], x[n:])[1])
-        lams.append(lam_fn(ws_p, x[:n], x[n:], list(out[0])))
+    records = None
+    if "record" in logs:
+        # The QP: the τ each logged state got, from the controller's records (every step).
+        from mm_drake.systems.closed_loop import HeldRecordIndex
+        from mm_drake.systems.sampled import ReadRecords
+
+        records = ReadRecords(controller.record_layout, logs["record"].data().T)
+        index = HeldRecordIndex(records["t"], times, controller.period)
+        taus = records["tau"][index].tolist()
+        errors = records["posture_error"][index].tolist()
+        for x, tau in zip(X.tolist(), taus):
+            rs.append(outputs(x[:n], x[n:])[1])
+            lams.append(lam_fn(ws_p, x[:n], x[n:], tau))
+    else:
+        control = controller.GetControlFunction()
+        ws = closed_loop.controller_dynamics.CreateWorkspace()
+        for x, d in zip(X.tolist(), desired.tolist()):
+            out = control(ws, x[:n], x[n:], d[:p], d[p:2 * p], d[2 * p:])
+            taus.append(out[0])
+            errors.append(out[1])
+            scales.append(out[6])
+            rs.append(outputs(x[:n], x[n:])[1])
+            lams.append(lam_fn(ws_p, x[:n], x[n:], list(out[0])))
     stats = {
         "wall_time": wall,
         "real_time_factor": duration / wall if wall > 0 else float("inf"),
@@ -226,5 +275,7 @@ def SimulateContact(closed_loop: ContactClosedLoop, duration: float, *, q0: npt.
         times=times, q=X[:, :n], eta=X[:, n:], base_height=plant_state[:, z_index].copy(),
         r=np.array(rs), r_d=desired[:, :p], posture_error=np.array(errors),
         tau=np.array(taus), wheels=wheels, lambda_model=np.array(lams),
-        limit_scale=np.array(scales) if controller.actuator_limits is not None else None,
-        plant_positions=plant_state[:, :closed_loop.plant.num_positions()].copy(), stats=stats)
+        limit_scale=(np.array(scales) if controller.actuator_limits is not None and scales
+                     else None),
+        plant_positions=plant_state[:, :closed_loop.plant.num_positions()].copy(), stats=stats,
+        controller_records=records)

@@ -51,11 +51,15 @@ if TYPE_CHECKING:
     from mm_drake.robots.robot import Robot
     from mm_drake.wheels.base import DifferentialDriveWheelBase
 
-__all__ = ["BREAK_THRESHOLD_PERCENT", "ComparePhysics", "Odometry", "PhysicsComparison"]
+__all__ = ["BREAK_THRESHOLD_PERCENT", "ComparePhysics", "Odometry", "PhysicsComparison",
+           "SLIP_THRESHOLD"]
 
 #: The ideal model "holds" while its end effector stays within this percentage of the distance
 #: it travels from the twin's.
 BREAK_THRESHOLD_PERCENT = 1.0
+#: The wheels "roll" while their lateral slip speed [m/s] stays within this, beyond the discrete
+#: plant's artefact v·ω·dt: 1 mm/s moves a base sideways by 1 cm over a 10 s run.
+SLIP_THRESHOLD = 1e-3
 
 
 def Odometry(base: DifferentialDriveWheelBase, q0: npt.ArrayLike,
@@ -189,6 +193,9 @@ class PhysicsComparison:
                 "contact_final": float(s["ee_error_contact"][-1]),
             },
             "slip": {
+                "wheels_roll": bool(np.max(np.abs(s["slip_lateral"]))
+                                    <= SLIP_THRESHOLD + float(np.max(s["slip_artefact"]))),
+                "threshold": SLIP_THRESHOLD,
                 "lateral_max": np.max(np.abs(s["slip_lateral"]), axis=0).tolist(),
                 "lateral_rms": [rms(x) for x in s["slip_lateral"].T],
                 "longitudinal_max": np.max(np.abs(s["slip_longitudinal"]), axis=0).tolist(),
@@ -228,12 +235,34 @@ class PhysicsComparison:
                 "contact_over_ideal": float(self.contact.stats["wall_time"]
                                             / max(self.ideal.stats["wall_time"], 1e-12)),
             },
+            "controller": self.ideal.stats.get("controller", "analytic"),
+            "qp": _QpSummary(self.ideal),
             "contact_parameters": self.parameters.AsDict(),
             "scenario": {"radius": self.scenario.trajectory.radius,
                          "speed": self.scenario.trajectory.speed,
                          "ramp_time": self.scenario.trajectory.ramp_time,
                          "Kp": self.scenario.Kp, "Kd": self.scenario.Kd},
         }
+
+
+def _QpSummary(result: SimulationResult) -> dict | None:
+    """For a QP run: the fraction of control steps each constraint group was active in, and
+    the fraction relaxed (None for the analytic law)."""
+    records = result.controller_records
+    names = result.names.get("constraints")
+    if records is None or names is None:
+        return None
+    active = records["active"]
+    groups = sorted({name.split(":")[0] for name in names})
+    return {
+        "steps": int(len(records["t"])),
+        "active_fraction": {g: float(np.mean(active[:, [i for i, n in enumerate(names)
+                                                        if n.startswith(g + ":")]].any(axis=1)))
+                            for g in groups},
+        "relaxed_fraction": float(np.mean(records["status"][:, 0] == 1)),
+        "failed_steps": int(np.sum(records["status"][:, 0] == 2)),
+        "solve_time_median": float(np.median(records["solve_time"])),
+    }
 
 
 def ComparePhysics(robot: Robot, scenario: ComparisonScenario,

@@ -87,7 +87,7 @@ from mm_drake.wheels.base import DifferentialDriveWheelBase
 if TYPE_CHECKING:
     import numpy.typing as npt
     from pydrake.geometry import SceneGraph
-    from pydrake.multibody.plant import MultibodyPlant
+    from pydrake.multibody.plant import ContactResults, MultibodyPlant
     from pydrake.systems.framework import Context, DiagramBuilder
 
 __all__ = [
@@ -425,7 +425,7 @@ class ContactTwin:
         :class:`WheelContactMonitor`)."""
         return WheelContactMonitor(self)
 
-    def ObstacleContactForce(self, contact_results) -> np.ndarray:
+    def ObstacleContactForce(self, contact_results: ContactResults) -> np.ndarray:
         """The total force [N] (3,) in W that the scene's obstacles exert on the robot, from
         the plant's ``ContactResults`` (zero without a scene or contact)."""
         obstacles = {int(i.get_value()) for i in self.obstacle_geometry_ids.values()}

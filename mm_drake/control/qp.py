@@ -24,12 +24,16 @@ the tests assert 1e-6 relative and measure ~1e-12 with DAQP).
 **Weights, not a strict hierarchy.** When a constraint binds, the command must move away from
 the law's; the task term ``w_t ‖B Δη̇‖²`` is the change of the end effector's acceleration
 r̈ = B η̇ + Ḃη from the one eq. 10 asks (away from singularities B a_law + Ḃη = r̈_d + K_d ė + K_p e
-exactly), and ``w_n ‖Δη̇‖²`` (w_n = 10⁻³ w_t by default) prices every direction, the task's null
-space included, a thousand times lower: the QP gives way in the null space (the posture) before
-the task. A strict hierarchy (task, then posture on its optimal set) would need a second solve
-per step, with the task's optimal set as an equality of the second; with weights one solve per
-step suffices and the task's deviation is within ~w_n/σ² of the strict one (σ a singular value
-of B), which the tests measure.
+exactly), and ``w_n ‖Δη̇‖²`` prices every change of the actuators' accelerations, the task's
+null space included. With w_n ≪ w_t the QP gives way in the null space first and keeps the
+task at almost any cost — which is what a strict hierarchy (task, then posture on its optimal
+set, two solves per step) would do, and what goes wrong: when friction holds a TIAGo's base
+back, a QP with w_n = 10⁻³ w_t swings the arm out to keep the tool on its path, runs it into
+its joint limits and then loses the path by 1.1 m, while with the default w_n = 0.1 w_t the
+tool lags by 0.3 m and catches up once the path asks less (both measured in the friction
+tests). So: weights, one solve per step, and w_n acting as the damping of how hard the other
+actuators compensate for the one that is held back (as λ² does in a damped least-squares
+inverse). The task still has ten times the weight, so the posture gives way first.
 
 **Constraints** (each optional, each reported when active, :class:`QpOptions`):
 
@@ -74,12 +78,14 @@ from mm_drake.control.qp_terms import QpStepTermsFunction
 from mm_drake.validation import NonNegative, Positive
 
 if TYPE_CHECKING:
-    from collections.abc import Sequence
+    from collections.abc import Callable, Sequence
 
     from mm_drake.control.task_space import TaskSpaceLaw
     from mm_drake.dynamics.limits import ActuatorLimits
+    from mm_drake.dynamics.multibody import MultibodyWorkspace
     from mm_drake.dynamics.reduced import ReducedDynamics
     from mm_drake.robots.robot import Robot
+    from mm_drake.scene import DistanceQuery
 
 __all__ = [
     "CONSTRAINT_GROUPS",
@@ -166,7 +172,7 @@ class QpOptions:
         distance_barrier_frequency: ω [rad/s] of the distance barrier.
         speed_horizon: T [s] of the speed barrier (at least the period).
         task_weight: w_t (a number, or one per task coordinate).
-        posture_weight: w_n, relative to w_t (default 1e-3).
+        posture_weight: w_n, relative to w_t (default 0.1; see the module docstring).
         relax_order: the relaxable groups, first relaxed first.
         solver: one of ``"daqp"`` (default), ``"osqp"``, ``"clarabel"``.
     """
@@ -186,7 +192,7 @@ class QpOptions:
     distance_barrier_frequency: float = 10.0
     speed_horizon: float = 0.05
     task_weight: float | tuple = 1.0
-    posture_weight: float = 1e-3
+    posture_weight: float = 0.1
     relax_order: tuple = RELAXABLE
     solver: str = "daqp"
 
@@ -309,9 +315,11 @@ class TaskSpaceQp:
         actuator_limits: the ``ActuatorLimits`` whose efforts and speeds are kept (None: none).
         position_limits: (lower, upper) of q (n each; ±inf where none), the joint limits kept
             (the base's planar pose x, y, φ is never limited).
-        distance_query: a ``mm_drake.scene.DistanceQuery`` (None: no distance constraints).
+        distance_query: a callable returning a new ``mm_drake.scene.DistanceQuery`` (one per
+            workspace: a query holds its own plant context), or None: no distance constraints.
         normal_loads: for a friction budget without ``normal_load``: a callable
-            ``(workspace, q) -> loads`` (one per driven wheel).
+            ``(workspace, q) -> loads`` (one per driven wheel; default
+            ``mm_drake.dynamics.loads.WheelLoads(robot)``, the static share of the weight).
 
     :meth:`Solve` is the step; :attr:`constraint_names` name the entries of its reports.
 
@@ -323,8 +331,9 @@ class TaskSpaceQp:
 
     def __init__(self, robot: Robot, law: TaskSpaceLaw, dynamics: ReducedDynamics,
                  options: QpOptions, *, actuator_limits: ActuatorLimits | None = None,
-                 position_limits: tuple | None = None, distance_query=None,
-                 normal_loads=None) -> None:
+                 position_limits: tuple | None = None,
+                 distance_query: Callable[[], DistanceQuery] | None = None,
+                 normal_loads: Callable[..., np.ndarray] | None = None) -> None:
         if not isinstance(options, QpOptions):
             raise ValueError(f"options must be QpOptions; got {options!r}")
         model = robot.model
@@ -334,6 +343,11 @@ class TaskSpaceQp:
         self._n, self._m, self._p = n, m, p
         self._terms = QpStepTermsFunction(law, dynamics)
         self._limits = actuator_limits
+        if (options.friction is not None and options.friction.normal_load is None
+                and normal_loads is None):
+            from mm_drake.dynamics.loads import WheelLoads
+
+            normal_loads = WheelLoads(robot)
         self._normal_loads = normal_loads
         names = list(model.actuator_velocity_names())
         constraint_names, groups = [], []
@@ -379,6 +393,9 @@ class TaskSpaceQp:
         self._friction_rows = self._FrictionLayout(options.friction)
         Add("friction", self._friction_rows)
         # Distances: a fixed number of slots, the closest pairs.
+        if distance_query is not None and not callable(distance_query):
+            raise ValueError("distance_query must be a callable that makes a DistanceQuery (one "
+                             f"per workspace); got {distance_query!r}")
         self._distance_query = distance_query if options.distances else None
         self._slots = options.max_distance_pairs if self._distance_query is not None else 0
         Add("distance", [str(k) for k in range(self._slots)])
@@ -442,7 +459,8 @@ class TaskSpaceQp:
         return QpWorkspace(A.copy(), np.full(rows, -np.inf), np.full(rows, np.inf), H.copy(),
                            f.copy(), MakeQpSolver(self.options.solver, self._nx, rows,
                                                   np.zeros(rows, dtype=bool)),
-                           self.CreateWorkspace)
+                           self.CreateWorkspace,
+                           None if self._distance_query is None else self._distance_query())
 
     @property
     def num_variables(self) -> int:
@@ -469,7 +487,7 @@ class TaskSpaceQp:
                 raise ValueError("a wheel-level friction budget needs λ = (lateral, traction "
                                  f"left, traction right); the model has {k} constraints")
             self._friction_mode = "wheels"
-            return tuple(f"{wheel}{face}" for wheel in base.wheel_names() for face in faces)
+            return tuple(f"{wheel}{face}" for wheel in base.wheel_names for face in faces)
         if k != 1 or "lateral" not in model.constraint_names()[0]:
             raise ValueError(f"a base-level friction budget needs a differential drive's one "
                              f"lateral constraint; {model.name!r} has {k} constraints "
@@ -481,7 +499,7 @@ class TaskSpaceQp:
         return tuple(f"base{face}" for face in faces)
 
     # ---- one step ------------------------------------------------------------------------
-    def Solve(self, qp_workspace: QpWorkspace, workspace, q: Sequence[float],
+    def Solve(self, qp_workspace: QpWorkspace, workspace: MultibodyWorkspace, q: Sequence[float],
               eta: Sequence[float], r_d: Sequence[float], rdot_d: Sequence[float],
               rddot_d: Sequence[float]) -> QpStep:
         """The step at (q, η) for the desired (r_d, ṙ_d, r̈_d): lists of floats (not checked;
@@ -609,7 +627,7 @@ class TaskSpaceQp:
     def _DistanceRows(self, ws, q, qdot, Sd_eta, S):
         """The distance barrier's rows, the closest pairs in the slots."""
         m = self._m
-        result = self._distance_query.Calc(np.asarray(q), np.asarray(qdot))
+        result = ws.distance_query.Calc(np.asarray(q), np.asarray(qdot))
         A, bl = ws.A, ws.bl
         r0, slots = self._row_dist, self._slots
         A[r0:r0 + slots, :m] = 0.0
@@ -633,7 +651,8 @@ class TaskSpaceQp:
 @dataclass
 class QpWorkspace:
     """The per-context scratch of a :class:`TaskSpaceQp`: the problem's arrays (A, the row
-    bounds bl and bu, H, f) and the solver with its warm start."""
+    bounds bl and bu, H, f), the solver with its warm start and the distance query (its own
+    plant context)."""
 
     A: np.ndarray
     bl: np.ndarray
@@ -642,6 +661,7 @@ class QpWorkspace:
     f: np.ndarray
     solver: object
     factory: object
+    distance_query: object = None
 
     def __copy__(self):
         # Drake copies cache values when it clones a Context: a clone gets fresh scratch.

@@ -136,7 +136,8 @@ class _MathematicalProgram:
         return QpSolution(x, active_bounds, active_rows, "solved", 0, elapsed)
 
 
-def MakeQpSolver(name: str, num_variables: int, num_rows: int, equality_rows: np.ndarray):
+def MakeQpSolver(name: str, num_variables: int, num_rows: int,
+                 equality_rows: np.ndarray) -> _Daqp | _MathematicalProgram:
     """A solver of :data:`QP_SOLVERS` for problems of this shape (``equality_rows``: a bool per
     row of A, True where bl = bu always)."""
     if name not in QP_SOLVERS:

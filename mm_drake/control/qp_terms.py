@@ -26,7 +26,7 @@ Units: SI.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING
 
 from mm_drake.codegen import Cached, Trace
@@ -115,7 +115,7 @@ def QpStepTerms(law: TaskSpaceLaw, dynamics: ReducedDynamics, workspace: Multibo
     return [tau_law, a_law, e, ed, w, T, t0, B, Bde, L, l0, S, qdot, Sd_eta]
 
 
-def QpStepTermsFunction(law: TaskSpaceLaw, dynamics: ReducedDynamics):
+def QpStepTermsFunction(law: TaskSpaceLaw, dynamics: ReducedDynamics) -> Callable[..., tuple]:
     """The float function generated from :func:`QpStepTerms` for ``law`` and ``dynamics``:
     ``f(workspace, q, eta, r_d, rdot_d, rddot_d)`` returning the tuple of :data:`QP_TERMS`
     (nested tuples of floats; inputs not checked). Cached per model, law and dynamics."""

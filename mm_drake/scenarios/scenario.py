@@ -78,8 +78,10 @@ from mm_drake.files import (
 from mm_drake.validation import FiniteVector, NonNegative, Positive
 
 if TYPE_CHECKING:
+    from mm_drake.control.qp import QpOptions
     from mm_drake.kinematics.model import MobileManipulatorModel
     from mm_drake.robots.robot import Robot
+    from mm_drake.scene import Scene
     from mm_drake.systems.closed_loop import ClosedLoop, SimulationResult
     from mm_drake.trajectories import DesiredTrajectory
 
@@ -113,6 +115,15 @@ DEFAULT_NATURAL_FREQUENCY = 2.0
 # Initial-configuration search: converged when every |r̃ − r̃₀| entry is below this (m, rad).
 _INITIAL_POSTURE_TOLERANCE = 1e-10
 _INITIAL_POSTURE_ITERATIONS = 50
+
+
+def _Thawed(value):
+    """Tuples back to lists and dicts copied, recursively (what a QpOptions reads)."""
+    if isinstance(value, dict):
+        return {k: _Thawed(v) for k, v in value.items()}
+    if isinstance(value, tuple):
+        return [_Thawed(v) for v in value]
+    return value
 
 
 def _Circle():
@@ -156,7 +167,13 @@ class Scenario:
     and ``controller_options`` (more keywords of ``TaskSpaceController``, from
     :data:`CONTROLLER_OPTIONS`, e.g. the ``"joint_limits"`` null space's ``limit_gain``),
     ``limits`` (what is done about the limits of the robot's description: ``"default"``,
-    ``"error"``, ``"warn"`` or ``"ignore"``; see the module docstring).
+    ``"error"``, ``"warn"`` or ``"ignore"``; see the module docstring), ``controller``
+    (``"analytic"``, eqs. 9-11, or ``"qp"``, the whole-body QP that keeps the robot's limits:
+    ``BuildClosedLoop``'s), ``control_period`` [s] (a sampled controller's period; None: the
+    continuous analytic law, or the QP's default 1 ms), ``qp`` (the QP's options,
+    ``mm_drake.control.qp.QpOptions`` as a table, e.g. ``{"friction": {"mu": 0.5}}``) and
+    ``scene`` (a scene file whose obstacles the QP keeps its distance from; relative to the
+    scenario file's folder).
     """
 
     robot: str = "pioneer"
@@ -180,6 +197,10 @@ class Scenario:
     desired_input: str = "stacked"
     controller_options: dict = field(default_factory=dict)
     limits: str = "default"
+    controller: str = "analytic"
+    control_period: float | None = None
+    qp: dict = field(default_factory=dict)
+    scene: str | None = None
 
     def __post_init__(self):
         for f in fields(self):
@@ -200,6 +221,22 @@ class Scenario:
         CheckLimitMode(self.limits, owner="Scenario")
         if self.log_period is not None:
             Positive("log_period", self.log_period, "s", owner="Scenario")
+        from mm_drake.systems.closed_loop import CONTROLLERS
+
+        if self.controller not in CONTROLLERS:
+            raise ValueError(f"Scenario: controller must be one of {list(CONTROLLERS)}; got "
+                             f"{self.controller!r}")
+        if self.control_period is not None:
+            Positive("control_period", self.control_period, "s", owner="Scenario")
+        if not isinstance(self.qp, dict):
+            raise ValueError(f"Scenario: qp must be a table of QP options; got {self.qp!r}")
+        if self.controller != "qp" and (self.qp or self.scene is not None):
+            raise ValueError("Scenario: qp options and a scene are for controller = 'qp'; got "
+                             f"controller = {self.controller!r}")
+        if self.qp:
+            self.QpOptions()  # refuses unknown or bad options, naming them
+        if self.scene is not None and (not isinstance(self.scene, str) or not self.scene):
+            raise ValueError(f"Scenario: scene must be a scene file's path; got {self.scene!r}")
         unknown = sorted(set(self.controller_options) - set(CONTROLLER_OPTIONS)) if isinstance(
             self.controller_options, dict) else None
         if unknown is None or unknown:
@@ -236,6 +273,27 @@ class Scenario:
     def AsDict(self) -> dict:
         """The fields as plain data."""
         return asdict(self)
+
+    def QpOptions(self) -> QpOptions:
+        """The QP's options (``mm_drake.control.qp.QpOptions``) the ``qp`` field describes, with
+        the scenario's ``control_period`` as its period where given."""
+        from mm_drake.control.qp import QpOptions
+
+        data = _Thawed(self.qp)
+        if self.control_period is not None:
+            if "period" in data and data["period"] != self.control_period:
+                raise ValueError(f"Scenario: qp.period {data['period']!r} s and control_period "
+                                 f"{self.control_period!r} s differ; give one of them")
+            data["period"] = self.control_period
+        return QpOptions.FromDict(data, where="Scenario: qp")
+
+    def MakeScene(self) -> Scene | None:
+        """The ``mm_drake.scene.Scene`` of the ``scene`` file (None without one)."""
+        if self.scene is None:
+            return None
+        from mm_drake.scene import LoadScene
+
+        return LoadScene(self.scene)
 
     def Gains(self) -> tuple:
         """(K_p, K_d) as given, or from ω_n and ζ: (ω_n², 2 ζ ω_n) (numbers, times I)."""
@@ -339,12 +397,17 @@ class Scenario:
         controller_dynamics = (None if self.controller_mass_scale == 1.0 else
                                robot.MakeDynamics(mass_scale=self.controller_mass_scale))
         Kp, Kd = self.Gains()
+        sampled = {}
+        if self.controller == "qp":
+            sampled = {"controller": "qp", "qp": self.QpOptions(), "scene": self.MakeScene()}
+        elif self.control_period is not None:
+            sampled = {"control_period": self.control_period}
         return BuildClosedLoop(
             robot, self.MakeTrajectory(robot.model), Kp, Kd,
             controller_dynamics=controller_dynamics, null_space=self.null_space,
             null_space_damping=self.null_space_damping,
             manipulability_gain=self.manipulability_gain, log_period=self.log_period,
-            desired_input=self.desired_input, **self.controller_options)
+            desired_input=self.desired_input, **sampled, **self.controller_options)
 
     def Run(self, robot: Robot | None = None, **simulate_options: object) -> SimulationResult:
         """Builds and simulates the scenario; returns the ``SimulationResult``
@@ -388,6 +451,8 @@ _STRING, _NUMBER, _OPTIONAL_NUMBER, _VECTOR, _GAIN, _TABLE, _TRAJECTORY = (
     f"a number, an array of numbers, an array of arrays of numbers, or {NONE_TEXT!r}",
     "a table", "a table with a 'kind' (one of " + ", ".join(sorted(TRAJECTORY_KINDS)) + ")")
 
+_SCENE_PATH = f"a scene file's path or {NONE_TEXT!r}"
+
 #: The fields of a scenario file and what each holds.
 SCENARIO_FIELDS = {
     "robot": _STRING,
@@ -411,12 +476,17 @@ SCENARIO_FIELDS = {
     "desired_input": _STRING,
     "controller_options": _TABLE,
     "limits": _STRING,
+    "controller": _STRING,
+    "control_period": _OPTIONAL_NUMBER,
+    "qp": _TABLE,
+    "scene": _SCENE_PATH,
 }
 # Range checks of the numbers, so that the message names the field: (minimum, strict, unit).
 _RANGES = {"duration": (0.0, True, "s"), "accuracy": (0.0, True, ""),
            "controller_mass_scale": (0.0, True, ""), "natural_frequency": (0.0, True, "rad/s"),
            "damping_ratio": (0.0, True, ""), "log_period": (0.0, True, "s"),
-           "null_space_damping": (0.0, False, "1/s"), "manipulability_gain": (0.0, False, "")}
+           "null_space_damping": (0.0, False, "1/s"), "manipulability_gain": (0.0, False, ""),
+           "control_period": (0.0, True, "s")}
 assert set(SCENARIO_FIELDS) == {f.name for f in fields(Scenario)}
 
 
@@ -442,6 +512,12 @@ def _CheckField(name, value, where):
         return WrongField(where, name, expected, value)
 
     if expected == _STRING:
+        if not isinstance(value, str) or not value.strip():
+            raise Wrong()
+        return value
+    if expected == _SCENE_PATH:
+        if _IsNone(value):
+            return None
         if not isinstance(value, str) or not value.strip():
             raise Wrong()
         return value
@@ -501,6 +577,9 @@ def ScenarioFromDict(data: dict, where: str = "scenario", base: Scenario | None 
             path = Path(robot).expanduser()
             if not path.is_absolute():
                 values["robot"] = str((Path(folder) / path).resolve())
+    scene = values.get("scene")
+    if scene is not None and folder is not None and not Path(scene).expanduser().is_absolute():
+        values["scene"] = str((Path(folder) / Path(scene).expanduser()).resolve())
     merged = {**(base.AsDict() if base is not None else {}), **values}
     if "natural_frequency" in values and values["natural_frequency"] is not None:
         if "Kp" not in values and "Kd" not in values:

@@ -71,6 +71,9 @@ from mm_drake.validation import NonNegative
 
 if TYPE_CHECKING:
     import numpy.typing as npt
+    from pydrake.geometry import SceneGraph
+    from pydrake.multibody.plant import MultibodyPlant
+    from pydrake.systems.framework import Context
 
 __all__ = ["DistanceQuery", "DistanceResult"]
 
@@ -321,16 +324,16 @@ class DistanceQuery:
 
     # ---- what it holds ---------------------------------------------------------------------------
     @property
-    def plant(self):
+    def plant(self) -> MultibodyPlant:
         """The query's own MultibodyPlant (finalized; do not change it)."""
         return self._plant
 
     @property
-    def scene_graph(self):
+    def scene_graph(self) -> SceneGraph:
         return self._scene_graph
 
     @property
-    def plant_context(self):
+    def plant_context(self) -> Context:
         """The plant's context inside the query's diagram context, as the last Calc left it."""
         return self._plant_context
 

@@ -35,6 +35,7 @@ from pydrake.systems.analysis import (
 from pydrake.systems.framework import DiagramBuilder, EventStatus
 from pydrake.systems.primitives import LogVectorOutput
 
+from mm_drake.control.qp import DEFAULT_CONTROL_PERIOD, QpOptions
 from mm_drake.control.task_space import DEFAULT_NULL_SPACE
 from mm_drake.dynamics.reduced import ReducedDynamics
 from mm_drake.kinematics.units import SignalUnits
@@ -60,6 +61,7 @@ if TYPE_CHECKING:
     from mm_drake.kinematics.model import MobileManipulatorModel
 
 __all__ = [
+    "CONTROLLERS",
     "DEFAULT_LOG_PERIOD",
     "DEFAULT_MAX_STEP",
     "ClosedLoop",
@@ -104,19 +106,33 @@ class ClosedLoop:
     plant_dynamics: ReducedDynamics
     controller_dynamics: ReducedDynamics
     log_period: float | None  # None: no loggers (``loggers`` is empty)
+    #: ``"analytic"`` or ``"qp"``.
+    controller_kind: str = "analytic"
+    #: The period [s] of a sampled controller (None: the continuous analytic law).
+    control_period: float | None = None
+    #: The scene the controller keeps its distance from (None: none).
+    scene: object = None
 
     @property
     def model(self) -> MobileManipulatorModel:
         """The robot's kinematic model."""
         return self.robot.model
 
-    def CalcSignals(self, X: npt.ArrayLike, desired: npt.ArrayLike) -> dict:
+    def CalcSignals(self, X: npt.ArrayLike, desired: npt.ArrayLike,
+                    times: npt.ArrayLike | None = None, records: dict | None = None) -> dict:
         """Every signal of the loop at N samples of its state and desired posture: ``X``
         (N, n + m) rows [q; η], ``desired`` (N, 3p) rows [r_d; ṙ_d; r̈_d]. Returns arrays
         (N rows) ``tau``, ``posture_error``, ``posture_error_rate``, ``manipulability`` (N,),
         ``lambda``, ``r``, ``rdot`` and, for a controller with actuator limits,
         ``limit_scale`` (N,): what the controller's and the plant's output ports give at those
-        samples (the same generated arithmetic, in one function per sample)."""
+        samples (the same generated arithmetic, in one function per sample).
+
+        For a sampled controller (``control_period`` set) τ is not a function of the sample:
+        it is the one held since the last update, read from the controller's ``records``
+        (:func:`~mm_drake.systems.sampled.ReadRecords`) at the sample ``times``; the other
+        signals come from the law's errors and the plant's λ at that τ."""
+        if self.control_period is not None:
+            return self._SampledSignals(X, desired, times, records)
         model = self.model
         n, m, p, k = (model.num_positions(), model.num_actuators(),
                       model.num_task_coordinates(), model.num_constraints())
@@ -139,6 +155,59 @@ class ClosedLoop:
         if self.controller.actuator_limits is not None:
             signals["limit_scale"] = Column(7, 1)[:, 0]
         return signals
+
+    def _SampledSignals(self, X, desired, times, records):
+        from mm_drake.systems.controller import TaskErrorsFunction
+
+        if times is None or records is None:
+            raise ValueError("a sampled controller's signals need the sample times and the "
+                             "controller's records (Simulate passes them)")
+        model = self.model
+        n, p = model.num_positions(), model.num_task_coordinates()
+        X = np.asarray(X, dtype=float)
+        desired = np.asarray(desired, dtype=float)
+        index = HeldRecordIndex(records["t"], times, self.control_period)
+        tau = records["tau"][index]
+        errors = TaskErrorsFunction(self.controller.law)
+        lam_fn = self.plant_dynamics.ConstraintForceFunction()
+        kin = model.GetCompiledPlantOutputs()
+        ws_p = self.plant_dynamics.CreateWorkspace()
+        err, rate, w, lam, r, rdot = [], [], [], [], [], []
+        for x, d, t in zip(X.tolist(), desired.tolist(), tau.tolist()):
+            q, eta = x[:n], x[n:]
+            e, ed, wi = errors(q, eta, d[:p], d[p:2 * p])
+            err.append(e)
+            rate.append(ed)
+            w.append(wi)
+            lam.append(lam_fn(ws_p, q, eta, t))
+            _, ri, rdi = kin(q, eta)
+            r.append(ri)
+            rdot.append(rdi)
+        count = len(X)
+        k = model.num_constraints()
+        signals = {"tau": tau, "posture_error": np.array(err, dtype=float).reshape(count, p),
+                   "posture_error_rate": np.array(rate, dtype=float).reshape(count, p),
+                   "manipulability": np.array(w, dtype=float).reshape(count),
+                   "lambda": np.array(lam, dtype=float).reshape(count, k),
+                   "r": np.array(r, dtype=float).reshape(count, p),
+                   "rdot": np.array(rdot, dtype=float).reshape(count, p)}
+        if "limit_scale" in records and getattr(self.controller, "actuator_limits",
+                                                None) is not None:
+            signals["limit_scale"] = records["limit_scale"][index][:, 0]
+        return signals
+
+
+def HeldRecordIndex(record_times: npt.ArrayLike, times: npt.ArrayLike,
+                    period: float) -> np.ndarray:
+    """For each sample time, the index of the control step whose τ is held then (the last
+    update at or before it, within 10⁻⁹ of a period's rounding)."""
+    record_times = np.asarray(record_times, dtype=float)
+    times = np.asarray(times, dtype=float)
+    index = np.searchsorted(record_times, times + 1e-9 * period, side="right") - 1
+    if len(index) and (index.min() < 0):
+        raise ValueError(f"a sample at t = {times[index < 0][0]!r} s precedes the controller's "
+                         "first update")
+    return index
 
 
 def _GenerateSignals(law, controller_dynamics, plant_dynamics, limits=None):
@@ -182,6 +251,8 @@ def BuildClosedLoop(robot: Robot, trajectory: Trajectory, Kp: npt.ArrayLike, Kd:
                     controller_dynamics: ReducedDynamics | None = None,
                     null_space: str = DEFAULT_NULL_SPACE,
                     log_period: float | None = DEFAULT_LOG_PERIOD, desired_input: str = "separate",
+                    controller: str = "analytic", control_period: float | None = None,
+                    qp: QpOptions | None = None, scene: object = None,
                     **controller_options) -> ClosedLoop:
     """Builds plant + controller + desired-posture source and loggers of every signal.
 
@@ -206,14 +277,26 @@ def BuildClosedLoop(robot: Robot, trajectory: Trajectory, Kp: npt.ArrayLike, Kd:
             the controller's) or ``"stacked"`` (its ``desired`` port feeds the controller's
             single ``desired`` input: ~16 % cheaper per evaluation, see
             ``mm_drake.systems.controller.DESIRED_INPUTS``).
-        controller_options: passed on to ``TaskSpaceController`` (``null_space_damping``,
+        controller: ``"analytic"`` (default: eqs. 9-11, ``TaskSpaceController``; with
+            ``control_period``, sampled at that period: ``SampledTaskSpaceController``) or
+            ``"qp"`` (the whole-body QP, ``QpTaskSpaceController``: eqs. 9-11 as the closest
+            command that keeps the robot's limits, at the period of ``qp``).
+        control_period: the period [s] of a sampled controller (the QP's default is
+            ``qp.period``, 1 ms; for ``"analytic"``, None is the continuous law).
+        qp: the QP's ``mm_drake.control.qp.QpOptions`` (default ``QpOptions()``; only with
+            ``controller="qp"``).
+        scene: a ``mm_drake.scene.Scene`` whose obstacles the QP keeps its distance from
+            (only with ``controller="qp"``).
+        controller_options: passed on to the controller (``null_space_damping``,
             ``manipulability_gain``, ``damping``, and for ``"joint_limits"`` ``limit_gain``,
-            ``limit_margin``, ``log_manipulability_gain``, ``position_limits``).
+            ``limit_margin``, ``log_manipulability_gain``, ``position_limits``;
+            ``actuator_limits``; for the QP also ``distance_query``, ``normal_loads``).
 
     Loggers (``loggers`` dict keys): ``state`` ([q; η], the plant's) and ``desired``
-    ([r_d; ṙ_d; r̈_d], the source's). :func:`Simulate` computes every other signal (τ, the
-    errors, w, λ, r, ṙ) at the logged samples with :meth:`ClosedLoop.CalcSignals`: the values
-    the systems' ports give there.
+    ([r_d; ṙ_d; r̈_d], the source's), and for a sampled controller ``record`` (its record at
+    every control step, logged at the control period). :func:`Simulate` computes every other
+    signal (τ, the errors, w, λ, r, ṙ) at the logged samples with
+    :meth:`ClosedLoop.CalcSignals`: the values the systems' ports give there.
 
     Raises:
         ValueError: the trajectory's size is not the model's p, a trajectory without angular
@@ -244,32 +327,82 @@ def BuildClosedLoop(robot: Robot, trajectory: Trajectory, Kp: npt.ArrayLike, Kd:
     if controller_dynamics is None:
         controller_dynamics = plant_dynamics
 
+    period, sampled = _ControllerChoice(controller, control_period, qp, scene, desired_input)
     builder = DiagramBuilder()
     plant = builder.AddNamedSystem("plant", MobileManipulatorPlant(robot, plant_dynamics))
-    controller = builder.AddNamedSystem(
-        "controller", TaskSpaceController(robot, Kp, Kd, dynamics=controller_dynamics,
-                                          null_space=null_space, desired_input=desired_input,
-                                          **controller_options))
+    if sampled is None:
+        system = TaskSpaceController(robot, Kp, Kd, dynamics=controller_dynamics,
+                                     null_space=null_space, desired_input=desired_input,
+                                     **controller_options)
+    elif sampled == "qp":
+        from mm_drake.systems.sampled import QpTaskSpaceController
+
+        options = qp if qp is not None else QpOptions(period=period)
+        system = QpTaskSpaceController(robot, Kp, Kd, options=options,
+                                       dynamics=controller_dynamics, null_space=null_space,
+                                       scene=scene, **controller_options)
+    else:
+        from mm_drake.systems.sampled import SampledTaskSpaceController
+
+        system = SampledTaskSpaceController(robot, Kp, Kd, dynamics=controller_dynamics,
+                                            period=period, null_space=null_space,
+                                            **controller_options)
+    controller_system = builder.AddNamedSystem("controller", system)
     source = builder.AddNamedSystem("desired_posture", DesiredPostureSource(trajectory))
-    builder.Connect(plant.GetOutputPort("state"), controller.GetInputPort("plant_state"))
-    if desired_input == "stacked":
-        builder.Connect(source.GetOutputPort("desired"), controller.GetInputPort("desired"))
+    builder.Connect(plant.GetOutputPort("state"), controller_system.GetInputPort("plant_state"))
+    if desired_input == "stacked" or sampled is not None:
+        builder.Connect(source.GetOutputPort("desired"),
+                        controller_system.GetInputPort("desired"))
     else:
         for name in ("r_d", "rdot_d", "rddot_d"):
-            builder.Connect(source.GetOutputPort(name), controller.GetInputPort(name))
-    builder.Connect(controller.GetOutputPort("tau"), plant.GetInputPort("tau"))
-    systems = {"plant": plant, "controller": controller, "source": source}
+            builder.Connect(source.GetOutputPort(name), controller_system.GetInputPort(name))
+    builder.Connect(controller_system.GetOutputPort("tau"), plant.GetInputPort("tau"))
+    systems = {"plant": plant, "controller": controller_system, "source": source}
     loggers = {}
     for key, owner, port in _LOGGED_PORTS if log_period is not None else ():
         logger = LogVectorOutput(systems[owner].GetOutputPort(port), builder, log_period)
         logger.set_name(f"log_{key}")
         loggers[key] = logger
+    if sampled is not None and log_period is not None:
+        logger = LogVectorOutput(controller_system.GetOutputPort("record"), builder,
+                                 controller_system.period)
+        logger.set_name("log_record")
+        loggers["record"] = logger
     diagram = builder.Build()
     diagram.set_name("closed_loop")
-    return ClosedLoop(diagram=diagram, plant=plant, controller=controller, source=source,
+    return ClosedLoop(diagram=diagram, plant=plant, controller=controller_system, source=source,
                       loggers=loggers, robot=robot, trajectory=trajectory,
                       plant_dynamics=plant_dynamics, controller_dynamics=controller_dynamics,
-                      log_period=log_period)
+                      log_period=log_period, controller_kind=controller,
+                      control_period=None if sampled is None else controller_system.period,
+                      scene=scene)
+
+
+#: The controllers ``BuildClosedLoop`` builds.
+CONTROLLERS = ("analytic", "qp")
+
+
+def _ControllerChoice(controller, control_period, qp, scene, desired_input):
+    """(period, None | "sampled" | "qp"): which controller system, at which period."""
+    if controller not in CONTROLLERS:
+        raise ValueError(f"controller must be one of {list(CONTROLLERS)}; got {controller!r}")
+    if control_period is not None:
+        control_period = Positive("control_period", control_period, "s")
+    if controller == "analytic":
+        if qp is not None or scene is not None:
+            raise ValueError("qp options and a scene are for controller='qp' (the analytic law "
+                             "keeps no constraint); pass controller='qp'")
+        if control_period is None:
+            return None, None
+        return control_period, "sampled"
+    if qp is not None:
+        if not isinstance(qp, QpOptions):
+            raise ValueError(f"qp must be mm_drake.control.qp.QpOptions; got {qp!r}")
+        if control_period is not None and control_period != qp.period:
+            raise ValueError(f"control_period {control_period!r} s differs from the QP "
+                             f"options' period {qp.period!r} s; give one of them")
+        return qp.period, "qp"
+    return (DEFAULT_CONTROL_PERIOD if control_period is None else control_period), "qp"
 
 
 def _CheckRotationRates(trajectory, model):
@@ -332,6 +465,9 @@ class SimulationResult:
     support_margin: np.ndarray | None = None
     zmp_margin: np.ndarray | None = None
     limits: LimitReport | None = None
+    #: A sampled controller's records, each control step once (``t`` and the fields of its
+    #: ``record_layout``; ``mm_drake.systems.sampled.ReadRecords``); None for the continuous law.
+    controller_records: dict | None = None
 
     _ARRAYS = ("times", "q", "eta", "r", "rdot", "r_d", "rdot_d", "rddot_d", "tau", "lambda_",
                "manipulability", "posture_error", "posture_error_rate")
@@ -395,6 +531,17 @@ class SimulationResult:
             for i in range(len(self.times)):
                 writer.writerow([f"{col[i]:.17g}" for _, col in columns])
         return path
+
+
+def _Records(closed_loop, data, context):
+    """The sampled controller's logged records as arrays (each control step once), with the
+    one made at the final time (an update at the run's end time happens after the last log)."""
+    from mm_drake.systems.sampled import ReadRecords
+
+    controller = closed_loop.controller
+    final = controller.GetOutputPort("record").Eval(controller.GetMyContextFromRoot(context))
+    data = np.vstack([np.atleast_2d(data), np.asarray(final).reshape(1, -1)])
+    return ReadRecords(controller.record_layout, data)
 
 
 #: Drake's "first same as last" schemes that, in Drake 1.51, restore the state after a rejected
@@ -602,14 +749,19 @@ def Simulate(closed_loop: ClosedLoop, duration: float, *, q0: npt.ArrayLike,
             time=t, duration=duration, derivative_evaluations=evaluations, wall_time=wall,
             budget=(name, value))
 
+    records = None
     if closed_loop.loggers:
         logs = {key: logger.FindLog(context) for key, logger in closed_loop.loggers.items()}
         times = logs["state"].sample_times().copy()
         for key, log in logs.items():
+            if key == "record":
+                continue  # at the control period
             if log.sample_times().shape != times.shape or np.any(log.sample_times() != times):
                 raise RuntimeError(f"logger {key!r} sampled at other times than the state's")
         state = logs["state"].data().T.copy()
         desired = logs["desired"].data().T.copy()
+        if "record" in logs:
+            records = _Records(closed_loop, logs["record"].data().T, context)
     else:
         # No loggers: one sample, the final time and state.
         times = np.array([context.get_time()])
@@ -618,8 +770,12 @@ def Simulate(closed_loop: ClosedLoop, duration: float, *, q0: npt.ArrayLike,
             systems[owner].GetMyContextFromRoot(context)) for key, owner, port in _LOGGED_PORTS}
         state = np.array(final["state"], dtype=float).reshape(1, -1)
         desired = np.array(final["desired"], dtype=float).reshape(1, -1)
+    if closed_loop.control_period is not None and records is None:
+        # No loggers: the controller's last record is the one in force at the final time.
+        records = _Records(closed_loop, closed_loop.controller.GetOutputPort("record").Eval(
+            closed_loop.controller.GetMyContextFromRoot(context)).reshape(1, -1), context)
     start_signals = time.perf_counter()
-    signals = closed_loop.CalcSignals(state, desired)
+    signals = closed_loop.CalcSignals(state, desired, times, records)
     signals_wall = time.perf_counter() - start_signals
     p = model.num_task_coordinates()
     signals.update(r_d=desired[:, :p], rdot_d=desired[:, p:2 * p], rddot_d=desired[:, 2 * p:])
@@ -652,6 +808,10 @@ def Simulate(closed_loop: ClosedLoop, duration: float, *, q0: npt.ArrayLike,
              "tau": [f"{v}" for v in model.actuator_velocity_names()],
              "lambda": list(model.constraint_names()),
              "task": model.task.name}
+    if hasattr(closed_loop.controller, "constraint_names"):
+        names["constraints"] = list(closed_loop.controller.constraint_names)  # the QP's
+    stats["controller"] = closed_loop.controller_kind
+    stats["control_period"] = closed_loop.control_period
     units = SignalUnits(model)
     if "limit_scale" in signals:
         units["limit_scale"] = "-"
@@ -673,7 +833,8 @@ def Simulate(closed_loop: ClosedLoop, duration: float, *, q0: npt.ArrayLike,
         posture_error=Rows("posture_error"), posture_error_rate=Rows("posture_error_rate"),
         stats=stats, names=names, units=units, limit_scale=signals.get("limit_scale"),
         support_margin=None if support is None else support.com_margin,
-        zmp_margin=None if support is None else support.zmp_margin, limits=report)
+        zmp_margin=None if support is None else support.zmp_margin, limits=report,
+        controller_records=records)
     Enforce(report.Describe(), limits, "run", report=report, result=result)
     return result
 

@@ -61,12 +61,15 @@ if TYPE_CHECKING:
     from mm_drake.kinematics.scalar import Scalar, ScalarKind
 
 __all__ = [
+    "CheckActuatorLimits",
     "ControlModel",
     "LAW_OPTIONS",
     "MakeTaskSpaceLaw",
     "DESIRED_INPUTS",
     "LawErrors",
+    "TaskErrorsFunction",
     "TaskSpaceControl",
+    "TaskSpaceControlFunction",
     "TaskSpaceController",
     "TaskSpaceController_",
 ]
@@ -186,9 +189,10 @@ def MakeTaskSpaceLaw(robot: Robot, Kp: npt.ArrayLike, Kd: npt.ArrayLike,
     return TaskSpaceLaw(ControlModel(model), Kp, Kd, **options)
 
 
-def _CheckLimits(robot, actuator_limits):
+def CheckActuatorLimits(robot: Robot, actuator_limits: ActuatorLimits | bool | None
+                        ) -> ActuatorLimits | None:
     """None, the robot's own limits (True) or the given ActuatorLimits, checked against the
-    model's actuators."""
+    model's actuators (a controller's ``actuator_limits`` argument)."""
     if actuator_limits is None or actuator_limits is False:
         return None
     if actuator_limits is True:
@@ -203,8 +207,11 @@ def _CheckLimits(robot, actuator_limits):
     return actuator_limits
 
 
-def _GenerateControl(law: TaskSpaceLaw, dynamics: ReducedDynamics,
-                     limits: ActuatorLimits | None = None):
+def TaskSpaceControlFunction(law: TaskSpaceLaw, dynamics: ReducedDynamics,
+                             limits: ActuatorLimits | None = None) -> Callable[..., tuple]:
+    """The float function generated from :func:`TaskSpaceControl` for ``law``, ``dynamics``
+    and ``limits``: ``f(workspace, q, eta, r_d, rdot_d, rddot_d) -> (τ, r̃, r̃̇, w, λ², a, s)``
+    (cached per model)."""
     model = law.model
     n, m, p = model.num_positions(), model.num_actuators(), model.num_task_coordinates()
 
@@ -227,7 +234,7 @@ def _GenerateControl(law: TaskSpaceLaw, dynamics: ReducedDynamics,
     return Cached(model, key, Build)
 
 
-def _GenerateErrors(law: TaskSpaceLaw):
+def TaskErrorsFunction(law: TaskSpaceLaw) -> Callable[..., tuple]:
     """The float function (r̃, r̃̇, w) = f(q, eta, r_d, rdot_d), generated from
     ``TaskSpaceLaw.Errors`` (the diagnostic outputs: no dynamics, no Drake call)."""
     model = law.model
@@ -355,14 +362,14 @@ def TaskSpaceController_(T):
                                          limit_gain=limit_gain, limit_margin=limit_margin,
                                          log_manipulability_gain=log_manipulability_gain)
             self._desired_input = desired_input
-            self._limits = _CheckLimits(robot, actuator_limits)
+            self._limits = CheckActuatorLimits(robot, actuator_limits)
             n, m = model.num_positions(), model.num_actuators()
             p = model.num_task_coordinates()
             self._n, self._m, self._p = n, m, p
             self._kind = FLOAT if T is float else AUTODIFF
             if T is float:
-                self._control_fn = _GenerateControl(self._law, self._dynamics, self._limits)
-                self._errors_fn = _GenerateErrors(self._law)
+                self._control_fn = TaskSpaceControlFunction(self._law, self._dynamics, self._limits)
+                self._errors_fn = TaskErrorsFunction(self._law)
 
             self._state_port = self.DeclareVectorInputPort("plant_state", n + m)
             if desired_input == "separate":

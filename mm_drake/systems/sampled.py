@@ -46,16 +46,25 @@ from mm_drake.control.qp import (
 from mm_drake.control.task_space import SingularTaskJacobianError
 from mm_drake.dynamics.reduced import NotPositiveDefiniteError, SingularInputMatrixError
 from mm_drake.kinematics.scalar import Value
-from mm_drake.systems.controller import MakeTaskSpaceLaw, _CheckLimits, _GenerateControl
+from mm_drake.systems.controller import (
+    CheckActuatorLimits,
+    MakeTaskSpaceLaw,
+    TaskSpaceControlFunction,
+)
 from mm_drake.systems.workspace import DeclareScratch, DeclareWorkspace
 from mm_drake.validation import Positive
 
 if TYPE_CHECKING:
-    import numpy.typing as npt
+    from collections.abc import Callable
 
+    import numpy.typing as npt
+    from pydrake.systems.framework import InputPort
+
+    from mm_drake.control.task_space import TaskSpaceLaw
     from mm_drake.dynamics.limits import ActuatorLimits
     from mm_drake.dynamics.reduced import ReducedDynamics
     from mm_drake.robots.robot import Robot
+    from mm_drake.scene import DistanceQuery, Scene
 
 __all__ = [
     "QpTaskSpaceController",
@@ -117,7 +126,7 @@ class _SampledController(LeafSystem):
     """What both sampled controllers share: the ports, the periodic update and the record."""
 
     def __init__(self, robot: Robot, dynamics: ReducedDynamics, period: float,
-                 layout: RecordLayout, name: str, step) -> None:
+                 layout: RecordLayout, name: str, step, hold: bool) -> None:
         LeafSystem.__init__(self)
         model = robot.model
         self._robot, self._model, self._dynamics = robot, model, dynamics
@@ -128,15 +137,26 @@ class _SampledController(LeafSystem):
         self._state_port = self.DeclareVectorInputPort("plant_state", n + m)
         self._desired_port = self.DeclareVectorInputPort("desired", 3 * p)
         self._workspace = DeclareWorkspace(self, dynamics)
-        self._record_index = self.DeclareDiscreteState(layout.size)
         self._tau_slice = layout.Slice("tau")
-        self.DeclareStateOutputPort("record", self._record_index)
-        self.DeclareVectorOutputPort("tau", m, self._CalcTau,
-                                     prerequisites_of_calc={self.xd_ticket()})
-        self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._Update)
-        self.DeclareInitializationDiscreteUpdateEvent(self._Update)
         self._label = name
         self._step = step  # (context, q, eta, r_d, rdot_d, rddot_d) -> the record's fields
+        self._hold = bool(hold)
+        if self._hold:
+            self._record_index = self.DeclareDiscreteState(layout.size)
+            self._record_port = self.DeclareStateOutputPort("record", self._record_index)
+            self.DeclareVectorOutputPort("tau", m, self._CalcTau,
+                                         prerequisites_of_calc={self.xd_ticket()})
+            self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._Update)
+            self.DeclareInitializationDiscreteUpdateEvent(self._Update)
+        else:
+            # For a discrete plant of the same period that holds τ itself (the contact twin):
+            # the record is computed from the inputs when the plant's step reads it.
+            inputs = {self.input_port_ticket(self._state_port.get_index()),
+                      self.input_port_ticket(self._desired_port.get_index())}
+            self._record_port = self.DeclareVectorOutputPort(
+                "record", layout.size, self._CalcRecord, prerequisites_of_calc=inputs)
+            self.DeclareVectorOutputPort("tau", m, self._CalcTauFromRecord,
+                                         prerequisites_of_calc=inputs)
 
     @property
     def robot(self) -> Robot:
@@ -152,12 +172,24 @@ class _SampledController(LeafSystem):
         """The fields of the ``record`` output."""
         return self._layout
 
-    def get_plant_state_input_port(self):
+    def get_plant_state_input_port(self) -> InputPort:
         return self._state_port
+
+    @property
+    def holds(self) -> bool:
+        """Whether the system holds τ itself (a periodic update; False: computed from the
+        inputs whenever they change, for a discrete plant that holds it)."""
+        return self._hold
 
     def _CalcTau(self, context, output):
         output.SetFromVector(context.get_discrete_state(self._record_index).value()[
             self._tau_slice])
+
+    def _CalcTauFromRecord(self, context, output):
+        output.SetFromVector(self._record_port.Eval(context)[self._tau_slice])
+
+    def _CalcRecord(self, context, output):
+        output.SetFromVector(self._Record(context))
 
     def _Read(self, context):
         x = self._state_port.EvalBasicVector(context).value()
@@ -180,8 +212,11 @@ class _SampledController(LeafSystem):
                     f"t = {context.get_time()!r} s: entries {bad} of {list(values)}{hint}")
 
     def _Update(self, context, discrete_state):
+        discrete_state.get_mutable_vector(self._record_index).SetFromVector(
+            self._Record(context))
+
+    def _Record(self, context):
         x, q, eta, r_d, rdot_d, rddot_d = self._Read(context)
-        record = discrete_state.get_mutable_vector(self._record_index)
         try:
             values = self._step(context, q, eta, r_d, rdot_d, rddot_d)
         except (SingularTaskJacobianError, SingularInputMatrixError,
@@ -196,7 +231,7 @@ class _SampledController(LeafSystem):
         if not math.isfinite(float(np.sum(out[self._tau_slice]))):
             raise ValueError(f"{self._label}: non-finite tau = {out[self._tau_slice].tolist()} "
                              f"at t = {context.get_time()!r} s, q = {q}, eta = {eta}")
-        record.SetFromVector(out)
+        return out
 
 
 class SampledTaskSpaceController(_SampledController):
@@ -216,6 +251,9 @@ class SampledTaskSpaceController(_SampledController):
         robot, Kp, Kd, dynamics, law options (``null_space``, ...), ``actuator_limits``: as
             ``TaskSpaceController``.
         period: the control period h [s] (default 1 ms).
+        hold: True (default): the system updates every period and holds τ; False: τ is
+            computed from the inputs whenever the diagram reads it, for a discrete plant of
+            the same period that holds it (the contact twin).
 
     Record fields: ``t``, ``x`` ([q; η] sampled), ``tau``, ``a`` (the acceleration τ gives),
     ``limit_scale`` (1: no actuator limit active), ``posture_error``, ``posture_error_rate``,
@@ -225,26 +263,26 @@ class SampledTaskSpaceController(_SampledController):
     def __init__(self, robot: Robot, Kp: npt.ArrayLike, Kd: npt.ArrayLike, *,
                  dynamics: ReducedDynamics | None = None,
                  period: float = DEFAULT_CONTROL_PERIOD,
-                 actuator_limits: ActuatorLimits | bool | None = None,
+                 actuator_limits: ActuatorLimits | bool | None = None, hold: bool = True,
                  **law_options) -> None:
         dynamics = _Dynamics(robot, dynamics)
         self._law = MakeTaskSpaceLaw(robot, Kp, Kd, **law_options)
-        self._limits = _CheckLimits(robot, actuator_limits)
-        self._control_fn = _GenerateControl(self._law, dynamics, self._limits)
+        self._limits = CheckActuatorLimits(robot, actuator_limits)
+        self._control_fn = TaskSpaceControlFunction(self._law, dynamics, self._limits)
         model = robot.model
         n, m, p = model.num_positions(), model.num_actuators(), model.num_task_coordinates()
         layout = RecordLayout.Make([("t", 1), ("x", n + m), ("tau", m), ("a", m),
                                     ("limit_scale", 1), ("posture_error", p),
                                     ("posture_error_rate", p), ("manipulability", 1)])
         super().__init__(robot, dynamics, period, layout, "SampledTaskSpaceController",
-                         self._Step)
+                         self._Step, hold)
 
     @property
-    def law(self):
+    def law(self) -> TaskSpaceLaw:
         return self._law
 
     @property
-    def actuator_limits(self):
+    def actuator_limits(self) -> ActuatorLimits | None:
         return self._limits
 
     def _Step(self, context, q, eta, r_d, rdot_d, rddot_d):
@@ -278,7 +316,10 @@ class QpTaskSpaceController(_SampledController):
             description's, ``robot.position_limits()``; the base's x, y, φ never).
         scene: a ``mm_drake.scene.Scene`` whose obstacles the robot keeps its distance from
             (None: no distance constraints).
-        distance_query: a ready ``mm_drake.scene.DistanceQuery`` instead of ``scene``.
+        distance_query: instead of ``scene``, a callable that makes a
+            ``mm_drake.scene.DistanceQuery`` (one per Context), e.g. with another collision
+            model (``RobotCollisionGeometry(robot, "spheres")``).
+        hold: as for ``SampledTaskSpaceController``.
 
     Record fields: ``t``, ``x``, ``tau``, ``etadot`` (η̇ the command gives), ``tau_law`` (the
     analytic law's τ at the same state and time), ``status`` (0 solved, 1 relaxed, 2 failed:
@@ -291,22 +332,27 @@ class QpTaskSpaceController(_SampledController):
     def __init__(self, robot: Robot, Kp: npt.ArrayLike, Kd: npt.ArrayLike, *,
                  options: QpOptions | None = None, dynamics: ReducedDynamics | None = None,
                  actuator_limits: ActuatorLimits | bool | None = True,
-                 position_limits: tuple | None = None, scene=None, distance_query=None,
-                 normal_loads=None, **law_options) -> None:
+                 position_limits: tuple | None = None, scene: Scene | None = None,
+                 distance_query: Callable[[], DistanceQuery] | None = None,
+                 normal_loads: Callable[..., np.ndarray] | None = None, hold: bool = True,
+                 **law_options) -> None:
         options = QpOptions() if options is None else options
         if not isinstance(options, QpOptions):
             raise ValueError(f"options must be mm_drake.control.qp.QpOptions; got {options!r}")
         dynamics = _Dynamics(robot, dynamics)
         law = MakeTaskSpaceLaw(robot, Kp, Kd, **law_options)
-        limits = _CheckLimits(robot, actuator_limits)
+        limits = CheckActuatorLimits(robot, actuator_limits)
         if position_limits is None:
             position_limits = robot.position_limits()
         if scene is not None and distance_query is None and options.distances:
-            from mm_drake.scene import DistanceQuery
+            from mm_drake.scene import DistanceQuery, RobotCollisionGeometry
 
-            distance_query = DistanceQuery(robot, scene,
-                                           self_collision_pairs=options.self_collision_pairs,
-                                           influence_distance=options.influence_distance)
+            collision = RobotCollisionGeometry(robot)
+
+            def distance_query():  # one per Context (a query holds a plant context)
+                return DistanceQuery(robot, scene, collision=collision,
+                                     self_collision_pairs=options.self_collision_pairs,
+                                     influence_distance=options.influence_distance)
         self._scene = scene
         self._qp = TaskSpaceQp(robot, law, dynamics, options, actuator_limits=limits,
                                position_limits=position_limits, distance_query=distance_query,
@@ -322,12 +368,12 @@ class QpTaskSpaceController(_SampledController):
             ("posture_error_rate", p), ("manipulability", 1), ("active", nc), ("slack", nc),
             ("distance", slots)])
         super().__init__(robot, dynamics, options.period, layout, "QpTaskSpaceController",
-                         self._Step)
+                         self._Step, hold)
         qp = self._qp
         self._qp_workspace = DeclareScratch(self, "QP workspace", qp.CreateWorkspace)
 
     @property
-    def law(self):
+    def law(self) -> TaskSpaceLaw:
         """The analytic law the QP stays closest to."""
         return self._law
 
@@ -340,11 +386,11 @@ class QpTaskSpaceController(_SampledController):
         return self._options
 
     @property
-    def actuator_limits(self):
+    def actuator_limits(self) -> ActuatorLimits | None:
         return self._limits
 
     @property
-    def scene(self):
+    def scene(self) -> Scene | None:
         return self._scene
 
     @property

@@ -8,6 +8,8 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import ValueProducer
 
 if TYPE_CHECKING:
+    from collections.abc import Callable
+
     from pydrake.systems.framework import CacheIndex, Context_, LeafSystem_
 
     from mm_drake.dynamics.multibody import MultibodyWorkspace
@@ -33,7 +35,8 @@ class WorkspaceEntry:
         return self._system.get_cache_entry(self._index).Eval(context)
 
 
-def DeclareScratch(system: LeafSystem_, description: str, create) -> WorkspaceEntry:
+def DeclareScratch(system: LeafSystem_, description: str,
+                   create: Callable[[], object]) -> WorkspaceEntry:
     """Declares, on a LeafSystem, a cache entry holding ``create()`` in each of the system's
     Contexts (scratch that no evaluation in another Context may see, e.g. a solver's warm
     start). The value must make a fresh one when copied (Drake copies it when it clones a
