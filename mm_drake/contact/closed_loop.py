@@ -93,6 +93,10 @@ class ContactResult:
     #: The QP's records, every step (``mm_drake.systems.sampled.ReadRecords``); None for the
     #: analytic law.
     controller_records: dict | None = None
+    #: With a scene: the obstacles' total force on the robot [N] (N_steps, 3), every plant
+    #: step, and its sample times; None without a scene.
+    obstacle_force: np.ndarray | None = None
+    obstacle_force_times: np.ndarray | None = None
 
     def Wheel(self, side: int, name: str) -> np.ndarray:
         """One monitor field of the left (0) or right (1) wheel."""
@@ -175,6 +179,10 @@ def BuildContactClosedLoop(robot: Robot, trajectory: Trajectory, Kp: npt.ArrayLi
         "wheels": LogVectorOutput(monitor.get_output_port(0), builder, log_period),
         "plant_state": LogVectorOutput(plant.get_state_output_port(), builder, log_period),
     }
+    if scene is not None:
+        # The obstacles' force on the robot, every step (a contact lasts a few steps).
+        loggers["obstacle_force"] = LogVectorOutput(monitor.GetOutputPort("obstacle_force"),
+                                                    builder, step)
     if controller_kind == "qp":
         # Every step's record (what the QP chose and which constraints were active).
         loggers["record"] = LogVectorOutput(controller.GetOutputPort("record"), builder, step)
@@ -278,4 +286,8 @@ def SimulateContact(closed_loop: ContactClosedLoop, duration: float, *, q0: npt.
         limit_scale=(np.array(scales) if controller.actuator_limits is not None and scales
                      else None),
         plant_positions=plant_state[:, :closed_loop.plant.num_positions()].copy(), stats=stats,
-        controller_records=records)
+        controller_records=records,
+        obstacle_force=(logs["obstacle_force"].data().T.copy() if "obstacle_force" in logs
+                        else None),
+        obstacle_force_times=(logs["obstacle_force"].sample_times().copy()
+                              if "obstacle_force" in logs else None))
