@@ -38,7 +38,9 @@ inverse). The task still has ten times the weight, so the posture gives way firs
 **Constraints** (each optional, each reported when active, :class:`QpOptions`):
 
 - *efforts*: ``|τ_j| ≤ effort_j``, the description's ``<limit effort>`` (wheel motor torques at
-  the wheel level) — bounds on τ, never relaxed (a motor cannot give more);
+  the wheel level) — never relaxed (a motor cannot give more); for a joint whose weight a
+  passive counterbalance carries (``Robot.gravity_compensated_joints``, e.g. PR2's arm) the
+  limit bounds the motor's share, ``|τ_j − τ_g,j(q)| ≤ effort_j``, τ_g the holding effort;
 - *speeds*: a first-order barrier ``η̇_j ≤ (v_j − η_j)/T`` and ``η̇_j ≥ (−v_j − η_j)/T`` with
   T = max(speed_horizon, period) ≥ the period, so that η_j + h η̇_j stays within ±v_j at the
   next step and approaches its limit with time constant T;
@@ -167,7 +169,11 @@ class QpOptions:
         influence_distance: pairs farther than this [m] are not constrained.
         max_distance_pairs: the most pairs constrained per step (the closest).
         self_collision_pairs: link-name pairs whose distance is kept too.
-        joint_limit_margin: the barrier keeps each joint this far [m or rad] inside its limits.
+        joint_limit_margin: the barrier keeps each joint this far [m or rad] inside its limits
+            (default 1e-4: τ is held over a period, so the state moves within it as the
+            barrier did not plan; measured overshoot ~1e-7, which the margin absorbs).
+        speed_margin: the speed barrier keeps each actuator this fraction below its speed
+            limit (default 1e-4, for the same reason: measured ~5e-7).
         joint_barrier_frequency: ω [rad/s] of the joint-limit barrier (k₁ = 2ω, k₂ = ω²).
         distance_barrier_frequency: ω [rad/s] of the distance barrier.
         speed_horizon: T [s] of the speed barrier (at least the period).
@@ -187,7 +193,8 @@ class QpOptions:
     influence_distance: float = 0.3
     max_distance_pairs: int = 8
     self_collision_pairs: tuple = ()
-    joint_limit_margin: float = 0.0
+    joint_limit_margin: float = 1e-4
+    speed_margin: float = 1e-4
     joint_barrier_frequency: float = 10.0
     distance_barrier_frequency: float = 10.0
     speed_horizon: float = 0.05
@@ -226,6 +233,9 @@ class QpOptions:
                              f"{self.self_collision_pairs!r}")
         object.__setattr__(self, "self_collision_pairs", pairs)
         NonNegative("joint_limit_margin", self.joint_limit_margin, "m or rad", owner=owner)
+        if not 0.0 <= NonNegative("speed_margin", self.speed_margin, owner=owner) < 1.0:
+            raise ValueError(f"{owner}: speed_margin must be in [0, 1) (a fraction of each "
+                             f"speed limit); got {self.speed_margin!r}")
         Positive("joint_barrier_frequency", self.joint_barrier_frequency, "rad/s", owner=owner)
         Positive("distance_barrier_frequency", self.distance_barrier_frequency, "rad/s",
                  owner=owner)
@@ -341,7 +351,12 @@ class TaskSpaceQp:
         self.model = model
         n, m, p = model.num_positions(), model.num_actuators(), model.num_task_coordinates()
         self._n, self._m, self._p = n, m, p
-        self._terms = QpStepTermsFunction(law, dynamics)
+        # Actuators whose joint a passive counterbalance carries: the effort limit bounds the
+        # motor's share, τ_j minus the joint's holding effort (mm_drake.robots.limits).
+        from mm_drake.robots.limits import CompensatedActuators
+
+        self._compensated = np.array(CompensatedActuators(robot), dtype=int)
+        self._terms = QpStepTermsFunction(law, dynamics, holding=len(self._compensated) > 0)
         self._limits = actuator_limits
         if (options.friction is not None and options.friction.normal_load is None
                 and normal_loads is None):
@@ -506,8 +521,8 @@ class TaskSpaceQp:
         the controller system checks its inputs). ``qp_workspace``: from
         :meth:`CreateWorkspace`; ``workspace``: the dynamics' (a ``MultibodyWorkspace``)."""
         m = self._m
-        (tau_law, a_law, e, ed, w, T, t0, B, _, L, l0, S, qdot,
-         Sd_eta) = self._terms(workspace, q, eta, r_d, rdot_d, rddot_d)
+        terms = self._terms(workspace, q, eta, r_d, rdot_d, rddot_d)
+        (tau_law, a_law, e, ed, w, T, t0, B, _, L, l0, S, qdot, Sd_eta) = terms[:14]
         tau_law, a_law = np.array(tau_law), np.array(a_law)
         T, t0 = np.array(T), np.array(t0)
         ws = qp_workspace
@@ -523,16 +538,22 @@ class TaskSpaceQp:
             j = self._effort_index
             r = slice(self._row_effort, self._row_effort + len(j))
             A[r, :m] = T[j]
-            bl[r] = -self._effort[j] - t0[j]
-            bu[r] = self._effort[j] - t0[j]
+            offset = t0[j]
+            if len(self._compensated):
+                passive = np.zeros(m)
+                passive[self._compensated] = np.asarray(terms[14])[self._compensated]
+                offset = offset - passive[j]
+            bl[r] = -self._effort[j] - offset
+            bu[r] = self._effort[j] - offset
         # Speeds: (−v − η)/T_v ≤ η̇ ≤ (v − η)/T_v.
         if len(self._speed_index):
             horizon = max(self.options.speed_horizon, self.options.period)
             j = self._speed_index
             r = self._row_speed + 2 * np.arange(len(j))
             eta_j = np.asarray(eta)[j]
-            bl[r] = (-self._speed[j] - eta_j) / horizon
-            bu[r + 1] = (self._speed[j] - eta_j) / horizon
+            speed = self._speed[j] * (1.0 - self.options.speed_margin)
+            bl[r] = (-speed - eta_j) / horizon
+            bu[r + 1] = (speed - eta_j) / horizon
         # Joint limits: q̈ + k₁ q̇ + k₂ (q − lower) ≥ 0 and its mirror, q̈ = S η̇ + Ṡη.
         if len(self._joint_index):
             i = self._joint_index

@@ -32,6 +32,7 @@ from typing import TYPE_CHECKING
 from mm_drake.codegen import Cached, Trace
 from mm_drake.control.task_space import SingularTaskJacobianError, TaskSpaceLaw
 from mm_drake.dynamics.reduced import (
+    InverseDynamicsTorque,
     NotPositiveDefiniteError,
     ReducedDynamics,
     SingularInputMatrixError,
@@ -66,7 +67,8 @@ def _SolveInputMatrix(StE, E_is_S, columns, what):
 
 def QpStepTerms(law: TaskSpaceLaw, dynamics: ReducedDynamics, workspace: MultibodyWorkspace | Param,
                 q: Sequence[Scalar], eta: Sequence[Scalar], r_d: Sequence[Scalar],
-                rdot_d: Sequence[Scalar], rddot_d: Sequence[Scalar], kind: ScalarKind) -> list:
+                rdot_d: Sequence[Scalar], rddot_d: Sequence[Scalar], kind: ScalarKind,
+                holding: bool = False) -> list:
     """The step's data (see the module docstring), as the lists named in :data:`QP_TERMS`:
 
     - ``tau_law`` (m), ``a_law`` (m): eq. 9's torque and eq. 11's acceleration (the analytic
@@ -75,7 +77,9 @@ def QpStepTerms(law: TaskSpaceLaw, dynamics: ReducedDynamics, workspace: Multibo
       ``T = (Sᵀ E)⁻¹ M`` and ``t0 = (Sᵀ E)⁻¹ m`` (eq. 9 is this at η̇ = a);
     - ``B`` (p × m), ``Bdot_eta`` (p): the task Jacobian of the robot's own η and Ḃη;
     - ``L`` (k × m), ``l0`` (k): the constraint force along eq. 8, ``λ = L η̇ + l0``;
-    - ``S`` (n × m), ``qdot`` (n) = S η and ``Sdot_eta`` (n) = Ṡη."""
+    - ``S`` (n × m), ``qdot`` (n) = S η and ``Sdot_eta`` (n) = Ṡη;
+    - with ``holding``, also ``tau_hold`` (m): the effort that holds q at rest against gravity
+      (eq. 9 at η = 0, η̇ = 0), what a passive counterbalance carries for its joints."""
     from mm_drake.systems.controller import TaskSpaceControl
 
     model = dynamics.model
@@ -112,19 +116,26 @@ def QpStepTerms(law: TaskSpaceLaw, dynamics: ReducedDynamics, workspace: Multibo
                   for ds, et in zip(DS_cols, E_T_cols)]
         L = Transpose(L_cols)
         l0 = SolveLDLT(factors, MatVec(At, [x - y for x, y in zip(b, E_t0)]))
-    return [tau_law, a_law, e, ed, w, T, t0, B, Bde, L, l0, S, qdot, Sd_eta]
+    out = [tau_law, a_law, e, ed, w, T, t0, B, Bde, L, l0, S, qdot, Sd_eta]
+    if holding:
+        rest = [0.0 * x for x in eta]
+        out.append(InverseDynamicsTorque(model, multibody, dynamics.E, workspace, q, rest, rest,
+                                         kind))
+    return out
 
 
-def QpStepTermsFunction(law: TaskSpaceLaw, dynamics: ReducedDynamics) -> Callable[..., tuple]:
+def QpStepTermsFunction(law: TaskSpaceLaw, dynamics: ReducedDynamics,
+                        holding: bool = False) -> Callable[..., tuple]:
     """The float function generated from :func:`QpStepTerms` for ``law`` and ``dynamics``:
     ``f(workspace, q, eta, r_d, rdot_d, rddot_d)`` returning the tuple of :data:`QP_TERMS`
-    (nested tuples of floats; inputs not checked). Cached per model, law and dynamics."""
+    (and ``tau_hold`` with ``holding``; nested tuples of floats; inputs not checked). Cached per
+    model, law and dynamics."""
     model = dynamics.model
     n, m, p = model.num_positions(), model.num_actuators(), model.num_task_coordinates()
 
     def Build():
         def Implementation(tape, ws, q, eta, r_d, rdot_d, rddot_d):
-            return QpStepTerms(law, dynamics, ws, q, eta, r_d, rdot_d, rddot_d, TRACE)
+            return QpStepTerms(law, dynamics, ws, q, eta, r_d, rdot_d, rddot_d, TRACE, holding)
 
         errors = {cls.__name__: cls for cls in (NotPositiveDefiniteError,
                                                 SingularInputMatrixError,
@@ -135,5 +146,6 @@ def QpStepTermsFunction(law: TaskSpaceLaw, dynamics: ReducedDynamics) -> Callabl
                      doc=f"the QP's step data {QP_TERMS} for {model.name}, generated from "
                          "control.qp_terms.QpStepTerms")
 
-    key = ("qp_terms", law.Key(), dynamics.E.key, dynamics.multibody_dynamics.generated_code_key)
+    key = ("qp_terms", law.Key(), dynamics.E.key, dynamics.multibody_dynamics.generated_code_key,
+           holding)
     return Cached(model, key, Build)

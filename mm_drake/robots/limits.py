@@ -76,6 +76,7 @@ __all__ = [
     "ActuatorCoordinates",
     "CheckLimitMode",
     "CheckGravityCompensatedJoints",
+    "CompensatedActuators",
     "Enforce",
     "GravityProblems",
     "HeldJointProblems",
@@ -311,7 +312,9 @@ def HoldingEfforts(dynamics: ReducedDynamics, q: npt.ArrayLike) -> np.ndarray:
                       dtype=float)
 
 
-def _CompensatedActuators(robot: Robot) -> list[int]:
+def CompensatedActuators(robot: Robot) -> list[int]:
+    """The actuators (indices of τ) whose joint a declared passive gravity compensation
+    carries (``Robot.gravity_compensated_joints``)."""
     joints = set(getattr(robot, "gravity_compensated_joints", ()))
     if not joints:
         return []
@@ -326,7 +329,7 @@ def PassiveEfforts(robot: Robot, dynamics: ReducedDynamics, Q: npt.ArrayLike) ->
     for the others): what the actuator's motor does not have to give."""
     Q = np.atleast_2d(np.asarray(Q, dtype=float))
     passive = np.zeros((Q.shape[0], robot.model.num_actuators()))
-    compensated = _CompensatedActuators(robot)
+    compensated = CompensatedActuators(robot)
     if compensated:
         for k, q in enumerate(Q):
             passive[k, compensated] = HoldingEfforts(dynamics, q)[compensated]
@@ -344,7 +347,7 @@ def GravityProblems(robot: Robot, q0: npt.ArrayLike, limits: ActuatorLimits,
     tau_g = HoldingEfforts(dynamics, q0)
     units = SignalUnits(robot.model)["tau"]
     labels = _ActuatorLabels(robot)
-    compensated = set(_CompensatedActuators(robot))
+    compensated = set(CompensatedActuators(robot))
     problems = []
     for j, (need, limit) in enumerate(zip(tau_g, limits.effort)):
         if abs(need) <= limit * (1.0 + RELATIVE_TOLERANCE):
@@ -550,7 +553,7 @@ def ReportLimits(robot: Robot, times: npt.ArrayLike, q: npt.ArrayLike, eta: npt.
     more, checked_eta = _Crossings("velocity", names, actuator_joints, units["eta"], times, eta,
                                    -velocity, velocity, RELATIVE_TOLERANCE * velocity)
     crossings += more
-    compensated = _CompensatedActuators(robot)
+    compensated = CompensatedActuators(robot)
     motor = tau
     if compensated:
         motor = tau - PassiveEfforts(robot, dynamics or robot.MakeDynamics(), q)
