@@ -4,26 +4,30 @@ Subcommands:
 
 - ``demo``: the paper's example end to end (the README's main job): prints the model and the
   verification table, then simulates the Figure 2 scenario and writes its figures and logs.
-- ``simulate``: a robot's own scenario (the pioneer's: the paper's Figure 2; tiago's: a 6-D
-  circle with a changing tool orientation, ``mm_drake.scenarios.tiago_example``) with a chosen
-  trajectory, duration, gains and integrator accuracy; a progress bar; figures, logs
-  (``.npz``, CSV) and a JSON summary.
-- ``verify``: every model check as a table (``--json`` for machines); exit status 1 if any
-  check fails.
-- ``diagram``: the closed-loop system diagram from the real ``Diagram`` as ``.dot`` (and
-  ``.svg`` where Graphviz's ``dot`` is installed).
-- ``animate``: the same closed loop recorded in Meshcat (the robot's meshes), saved as one
-  self-contained HTML file.
+- ``simulate``: one closed-loop run, always a :class:`~mm_drake.scenarios.scenario.Scenario`:
+  a scenario file (``--scenario FILE``) or the robot's run (``--robot PRESET|FILE``,
+  :func:`mm_drake.scenarios.default.RobotScenario`: the pioneer's Figure 2, tiago's 6-D
+  circle, and for every other robot the default run placed at its start pose); the options
+  given (duration, gains, integrator, controller, scene) replace the scenario's fields; a
+  progress bar; figures, logs (``.npz``, CSV) and a JSON summary.
+- ``verify``: every model check of a robot (``--robot``, or the robot of ``--scenario FILE``)
+  as a table (``--json`` for machines); exit status 1 if any check fails.
+- ``diagram``: the closed-loop system diagram of the same run, from the real ``Diagram``, as
+  ``.dot`` (and ``.svg`` where Graphviz's ``dot`` is installed), and the robot's kinematic
+  sketch.
+- ``animate``: the same run recorded in Meshcat (the robot's meshes and, with a scene, its
+  obstacles), saved as one self-contained HTML file.
 - ``compare-physics``: the wheel-level ideal model against its contact twin (Drake's contact
-  simulation, ``mm_drake.contact``) on a circle driven from rest: comparison figures and a JSON
-  summary (prediction error, slip, λ against the contact forces, odometry drift, the friction
-  budget, the cost).
+  simulation, ``mm_drake.contact``) on a circle driven from rest, or on a scenario file's run:
+  comparison figures and a JSON summary (prediction error, slip, λ against the contact forces,
+  odometry drift, the friction budget, the cost).
 - ``campaign``: a Monte Carlo campaign file (``mm_drake.campaigns``) on one core, local worker
   processes or a Dask cluster, with a progress bar; resumable; a report with figures.
 
 Every error (a bad option, an output that cannot be written, a simulation over its budget) is
-one line on stderr, ``mm-drake <command>: error: ...``, with exit status 2; outputs are checked
-before any work starts. A closed pipe (``mm-drake verify | head -1``) ends the command quietly.
+one line on stderr, ``mm-drake <command>: error: ...``, with exit status 2; every warning one
+line, ``mm-drake <command>: warning: ...``; outputs are checked before any work starts. A closed
+pipe (``mm-drake verify | head -1``) ends the command quietly.
 """
 
 from __future__ import annotations
@@ -35,7 +39,9 @@ import os
 import sys
 import tempfile
 import time
+import warnings
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -47,18 +53,12 @@ if TYPE_CHECKING:
     from mm_drake.kinematics.tasks import TaskPosture
     from mm_drake.robots.robot import Robot
 
-__all__ = ["main", "BuildParser", "COMMANDS", "DEFAULT_ACCURACY", "DEFAULT_DURATION",
-           "DEFAULT_INTEGRATOR", "DEFAULT_KD", "DEFAULT_KP", "DEFAULT_MAX_EVALUATIONS",
-           "EstimateEvaluations", "MakeRobot"]
+__all__ = ["main", "BuildParser", "COMMANDS", "COMPARE_PHYSICS_FRICTION_SAFETY",
+           "COMPARE_PHYSICS_MAX_WALL_TIME", "DEFAULT_MAX_EVALUATIONS", "EstimateEvaluations",
+           "MakeRobot", "MakeWheelLevelRobot"]
 
-# The Figure 2 scenario's settings (``mm_drake.scenarios.paper_example.PAPER_EXAMPLE``; a test
-# keeps them equal), stated here so that ``--help`` needs no import of Drake.
-DEFAULT_DURATION = 20.0  # s
-DEFAULT_KP = 4.0  # K_p = ω_n² I with ω_n = 2 rad/s
-DEFAULT_KD = 4.0  # K_d = 2 ω_n I (critically damped)
-DEFAULT_ACCURACY = 1e-6
-DEFAULT_INTEGRATOR = "runge_kutta3"
-#: ``animate``'s default duration [s]: half a lap, enough to watch (the HTML grows with it).
+#: ``animate``'s longest default duration [s]: the scenario's, at most this (half the Figure 2
+#: lap: enough to watch; the HTML grows with it).
 ANIMATE_DEFAULT_DURATION = 10.0
 #: The loosest ``--accuracy``: Drake's integrators never use a looser one (they clamp a larger
 #: target accuracy to 0.1), and at 10 % error the figures would show the integrator, not the
@@ -69,6 +69,16 @@ LOOSEST_ACCURACY = 0.1
 #: evaluation); a stiff closed loop (large gains) stops there with a one-line error instead of
 #: running on for minutes.
 DEFAULT_MAX_EVALUATIONS = 500_000
+#: compare-physics' default ``--max-wall-time`` [s], for each of its two runs: over ten times
+#: what the slowest default comparison takes (TIAGo's 10 s at a 1 ms step, under the QP too),
+#: so that a run the options make absurd (``--speed 100``) ends with one line instead of
+#: running for hours.
+COMPARE_PHYSICS_MAX_WALL_TIME = 300.0
+#: The fraction of ``--mu`` the QP's friction budget uses in compare-physics
+#: (``FrictionBudget.safety``): the budget rests on the static wheel loads (within 0.05 % of the
+#: twin's at rest), and the loads shift while the base accelerates; 0.9 kept the twin's wheels
+#: rolling past the budget in the friction tests (tests/test_qp_friction.py).
+COMPARE_PHYSICS_FRICTION_SAFETY = 0.9
 #: The kinematic sketch's file stem in ``diagram``'s output folder.
 _SKETCH_STEM = "robot_sketch"
 
@@ -192,8 +202,9 @@ def _FileStem(text):
 class _StoreExplicit(argparse.Action):
     """argparse's ``store`` that also adds the option's destination to the namespace's
     ``explicit``, the frozenset of the options given on the command line (not defaulted, even
-    if given their default value): ``simulate --scenario`` lets only those replace the file's
-    fields. Each parser that has such an option starts ``explicit`` empty (``set_defaults``)."""
+    if given their default value): only those replace a scenario's fields, and those a
+    scenario file names itself (the robot, the trajectory) are refused beside it. Each parser
+    that has such an option starts ``explicit`` empty (``set_defaults``)."""
 
     def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace,
                  values: object, option_string: str | None = None) -> None:
@@ -202,76 +213,141 @@ class _StoreExplicit(argparse.Action):
         namespace.explicit = given | {self.dest}
 
 
-def _AddRobotArgument(p):
+_ROBOT_HELP = ("a robot preset (pioneer = pioneer_cyton_5dof, tiago, ridgeback_ur5, pr2, "
+               "tiago_pro) or a robot file (.toml, .yaml) naming a URDF")
+
+
+def _AddRobotArgument(p, scenario_help):
     p.set_defaults(explicit=frozenset())
     p.add_argument("--robot", "--preset", dest="robot", default="pioneer",
-                   help="a robot preset (pioneer = pioneer_cyton_5dof, tiago, ridgeback_ur5) or "
-                        "a robot file (.toml, .yaml) naming a URDF (default: %(default)s)",
+                   help=f"{_ROBOT_HELP} (default: %(default)s)", action=_StoreExplicit)
+    p.add_argument("--scenario", default=None, metavar="FILE", help=scenario_help,
                    action=_StoreExplicit)
 
 
+_SCENARIO_HELP = (
+    "run the scenario file FILE (.toml, .yaml; e.g. a campaign's worst run) instead of the "
+    "robot's run; the options given (--duration, --kp, --kd, --accuracy, --integrator, "
+    "--controller, --control-period, --scene) replace its fields (default: <the robot's run: "
+    "the pioneer's Figure 2, tiago's 6-D circle, for any other robot the default run of "
+    "mm_drake/scenarios/default.py>)")
+
+
 def _AddModelArguments(p):
-    _AddRobotArgument(p)
+    _AddRobotArgument(p, "check the robot of the scenario file FILE (its robot and "
+                         "robot_options) (default: <--robot>)")
     p.add_argument("--task", default=None,
                    help="task posture, e.g. planar_pose, position_xy, position, pose (default: "
-                        "<the robot's own>: planar_pose for the pioneer, pose for tiago)")
+                        "<the robot's own>: planar_pose for the pioneer, pose_so3 for the "
+                        "others)")
     p.add_argument("--convention", default=None, choices=["standard", "modified"],
                    help="DH convention of the pioneer's table (default: <standard> for the "
                         "pioneer; other robots have none)")
 
 
 def MakeRobot(spec: str, task: str | TaskPosture | None = None,
-              convention: str | None = None) -> Robot:
+              convention: str | None = None, **options: object) -> Robot:
     """The robot the command line's ``--robot`` names: a preset (``mm_drake.robots.PRESETS``) or
     a robot file (``mm_drake.robots.LoadRobotFile``); ``task`` (None: the robot's own) and, for
-    the pioneer, ``convention`` (None: standard)."""
+    the pioneer, ``convention`` (None: standard); ``options``: more of the robot's own options
+    (a scenario's ``robot_options``)."""
     from mm_drake.robots import MakeRobot as MakeAnyRobot
     from mm_drake.robots import PioneerCyton5Dof
 
     presets = _Presets()
-    options = {} if task is None else {"task": task}
+    options = dict(options)
+    if task is not None:
+        options["task"] = task
     if presets.get(spec) is PioneerCyton5Dof:
-        options["convention"] = convention or "standard"
+        if convention is not None or "convention" not in options:
+            options["convention"] = convention or "standard"
     elif convention is not None:
         raise ValueError(f"--convention is the DH convention of the pioneer's table; the "
                          f"robot {spec!r} has none")
     return MakeAnyRobot(spec, **options)
 
 
-def _MakeRobot(args: argparse.Namespace) -> Robot:
-    return MakeRobot(args.robot, args.task, args.convention)
+def MakeWheelLevelRobot(spec: str, **options: object) -> Robot:
+    """``spec``'s robot at the wheel level (its wheels' angles in q, their rates in η, the
+    rolling constraints in A(q)): what compare-physics' contact twin needs. A preset without a
+    wheel-level model, or a robot file whose base is not a differential drive with its wheel
+    joints, is refused, saying which robots have one."""
+    import inspect
+
+    presets = _Presets()
+    which = ("compare-physics runs the robot at the wheel level (its wheels' angles in q, a "
+             "contact twin rolling them on a floor), which only a differential drive with its "
+             "two wheel joints has: the presets pioneer and tiago, or a robot file with base = "
+             "'differential_drive' and wheel_joints = [left, right]")
+    if spec in presets:
+        try:
+            parameters = inspect.signature(presets[spec]).parameters
+        except (TypeError, ValueError):
+            parameters = {}
+        if "wheel_level" not in parameters:
+            raise ValueError(f"the preset {spec!r} has no wheel-level model; {which}")
+    try:
+        return MakeRobot(spec, **{**options, "wheel_level": True})
+    except ValueError as err:
+        if "wheel_level" in str(err):
+            raise ValueError(f"{err}; {which}") from None
+        raise
 
 
 _TRAJECTORIES = ("circle", "lemniscate")
 
 
-def _AddSimulationArguments(p, default_duration):
-    _AddRobotArgument(p)
-    # The options simulate --scenario refuses or lets replace the file's fields record
-    # whether they were given (_StoreExplicit).
-    p.add_argument("--trajectory", default="circle", choices=_TRAJECTORIES,
-                   help="desired end-effector path (default: %(default)s, the robot's "
-                        "scenario: the Figure 2 circle for the pioneer, the 6-D circle for "
-                        "tiago; lemniscate: the pioneer's figure-eight)", action=_StoreExplicit)
-    p.add_argument("--duration", type=_PositiveFloat, default=default_duration,
-                   help="simulated time in s (default: %(default)s)", action=_StoreExplicit)
-    p.add_argument("--kp", type=_Gains, default=DEFAULT_KP,
+def _AddControllerArguments(p, compare=False):
+    keeps = ("the robot's effort, speed and joint limits and the friction budget of --mu" if
+             compare else "the robot's effort, speed and joint limits and a scene's distances")
+    default = ("analytic, or the scenario file's" if compare else
+               "the scenario's, analytic for the robots' own and default runs")
+    p.add_argument("--controller", default=None, choices=["analytic", "qp"],
+                   help=f"the controller: analytic (eqs. 9-11) or qp (the whole-body QP that "
+                        f"keeps {keeps}) (default: <{default}>)", action=_StoreExplicit)
+    p.add_argument("--control-period", type=_PositiveFloat, default=None,
+                   help="the controller's period in s: the QP's (1 ms by default"
+                        + (", compare-physics: the twin's --time-step" if compare else "")
+                        + "), or the analytic law sampled at it (default: <the scenario's>, "
+                        "the continuous law)", action=_StoreExplicit)
+    p.add_argument("--scene", default=None, metavar="FILE",
+                   help="a scene file (.toml, .yaml: mm_drake.scene) whose obstacles the QP "
+                        "keeps its distance from (needs --controller qp or a QP scenario)"
+                        + ("; real collision geometry in the twin" if compare else
+                           "; animate draws them") + " (default: <the scenario's>, none)",
+                   action=_StoreExplicit)
+
+
+def _AddSimulationArguments(p, animate: bool):
+    _AddRobotArgument(p, _SCENARIO_HELP)
+    duration = ("the scenario's, at most 10: half the Figure 2 lap" if animate else
+                "the scenario's: 20 for the pioneer, tiago and the default run")
+    p.add_argument("--trajectory", default=None, choices=_TRAJECTORIES,
+                   help="desired end-effector path (default: <the robot's run>; lemniscate: "
+                        "the pioneer's figure-eight, PaperExampleConfig.AsLemniscateScenario)",
+                   action=_StoreExplicit)
+    p.add_argument("--duration", type=_PositiveFloat, default=None,
+                   help=f"simulated time in s (default: <{duration}>)", action=_StoreExplicit)
+    p.add_argument("--kp", type=_Gains, default=None,
                    help="K_p: a number (times I) or p comma-separated numbers (a diagonal) "
-                        "(default: %(default)s = omega_n^2 with omega_n = 2 rad/s)",
+                        "(default: <the scenario's>: 4 = omega_n^2 with omega_n = 2 rad/s for "
+                        "the robots' runs)", action=_StoreExplicit)
+    p.add_argument("--kd", type=_Gains, default=None,
+                   help="K_d: a number or p comma-separated numbers (default: <the "
+                        "scenario's>: 4 = 2 omega_n, critically damped, for the robots' runs)",
                    action=_StoreExplicit)
-    p.add_argument("--kd", type=_Gains, default=DEFAULT_KD,
-                   help="K_d: a number or p comma-separated numbers "
-                        "(default: %(default)s = 2 omega_n, critically damped)",
-                   action=_StoreExplicit)
-    p.add_argument("--accuracy", type=_RelativeAccuracy, default=DEFAULT_ACCURACY,
+    p.add_argument("--accuracy", type=_RelativeAccuracy, default=None,
                    help="the integrator's relative target accuracy, in (0, "
-                        f"{LOOSEST_ACCURACY:g}] (default: %(default)s)", action=_StoreExplicit)
-    p.add_argument("--integrator", default=DEFAULT_INTEGRATOR,
-                   help="Drake integration scheme (default: %(default)s)", action=_StoreExplicit)
+                        f"{LOOSEST_ACCURACY:g}] (default: <the scenario's>: 1e-6)",
+                   action=_StoreExplicit)
+    p.add_argument("--integrator", default=None,
+                   help="Drake integration scheme (default: <the scenario's>: runge_kutta3)",
+                   action=_StoreExplicit)
     p.add_argument("--max-evaluations", type=_PositiveCount, default=DEFAULT_MAX_EVALUATIONS,
                    help="stop with an error after this many derivative evaluations, so that "
                         "a stiff closed loop (large gains) cannot run on for minutes "
                         "(default: %(default)s, 75 times the Figure 2 run)")
+    _AddControllerArguments(p)
     p.add_argument("--out", default="out", help="output folder (default: %(default)s)")
 
 
@@ -292,51 +368,62 @@ def BuildParser() -> argparse.ArgumentParser:
                    help="fewer samples, and 5 s of simulation instead of the scenario's 20 s")
 
     p = sub.add_parser("simulate", help="simulate the closed loop and write figures and logs")
-    _AddSimulationArguments(p, DEFAULT_DURATION)
-    p.add_argument("--scenario", default=None, metavar="FILE",
-                   help="run the scenario file FILE (.toml, .yaml; e.g. a campaign's worst run) "
-                        "instead of the paper's; --duration, --kp, --kd, --accuracy and "
-                        "--integrator, if given, replace its fields")
+    _AddSimulationArguments(p, animate=False)
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--no-figures", action="store_true", help="write only the logs and summary")
 
     p = sub.add_parser("diagram", help="write the closed-loop system diagram (.dot, .svg) and "
                                        "the robot's kinematic sketch (Figure 1)")
+    _AddRobotArgument(p, "draw the closed loop of the scenario file FILE (default: <the robot's "
+                         "run>)")
+    _AddControllerArguments(p)
     p.add_argument("--out", default="diagrams", help="output folder (default: %(default)s)")
     p.add_argument("--name", type=_FileStem, default="closed_loop",
                    help="file stem of the diagram, a plain name (default: %(default)s)")
 
     p = sub.add_parser("animate", help="record the closed loop in Meshcat as one HTML file")
-    _AddSimulationArguments(p, ANIMATE_DEFAULT_DURATION)
+    _AddSimulationArguments(p, animate=True)
     p.add_argument("--html", default=None,
                    help="the HTML file (default: <out>/animation.html)")
 
     p = sub.add_parser("compare-physics",
                        help="the ideal nonholonomic model against Drake's contact physics")
-    p.add_argument("--robot", default="pioneer", choices=sorted(COMPARE_PHYSICS_ROBOTS),
-                   help="a preset with wheel data, run at the wheel level (default: "
-                        "%(default)s)")
+    _AddRobotArgument(p, "compare on the run of the scenario file FILE (its robot at the wheel "
+                         "level, its trajectory, start, gains and controller; --duration, "
+                         "--kp, --kd and the controller options given replace its fields) "
+                         "instead of the circle driven from rest (default: <the circle>)")
     p.add_argument("--mu", type=_Friction, default=1.0,
-                   help="Coulomb friction between the wheels and the floor (default: "
-                        "%(default)s)")
+                   help="Coulomb friction between the wheels and the floor; with --controller "
+                        f"qp, also the QP's friction budget, {COMPARE_PHYSICS_FRICTION_SAFETY:g}"
+                        " of it (default: %(default)s)")
     p.add_argument("--speed", type=_NonNegativeFloat, default=0.3,
-                   help="the end effector's speed on the circle, m/s (default: %(default)s)")
+                   help="the end effector's speed on the circle, m/s (default: %(default)s)",
+                   action=_StoreExplicit)
     p.add_argument("--radius", type=_PositiveFloat, default=None,
-                   help="the circle's radius, m (default: <1 for the pioneer, 1.5 for tiago>)")
+                   help="the circle's radius, m (default: <1 for the pioneer and the other "
+                        "robots, 1.5 for tiago>)", action=_StoreExplicit)
     p.add_argument("--ramp-time", type=_PositiveFloat, default=3.0,
-                   help="time to reach the speed from rest, s (default: %(default)s)")
+                   help="time to reach the speed from rest, s (default: %(default)s)",
+                   action=_StoreExplicit)
     p.add_argument("--duration", type=_PositiveFloat, default=10.0,
-                   help="simulated time, s (default: %(default)s)")
+                   help="simulated time, s (default: %(default)s; with --scenario the file's)",
+                   action=_StoreExplicit)
     p.add_argument("--time-step", type=_PositiveFloat, default=1e-3,
                    help="the contact plant's step, s (default: %(default)s)")
     p.add_argument("--approximation", default="sap", choices=["sap", "lagged", "similar"],
                    help="Drake's discrete contact approximation (default: %(default)s)")
-    p.add_argument("--kp", type=_PositiveFloat, default=DEFAULT_KP,
-                   help="K_p (times I) (default: %(default)s)")
-    p.add_argument("--kd", type=_PositiveFloat, default=DEFAULT_KD,
-                   help="K_d (times I) (default: %(default)s)")
+    p.add_argument("--kp", type=_PositiveFloat, default=4.0,
+                   help="K_p (times I) (default: %(default)s; with --scenario the file's)",
+                   action=_StoreExplicit)
+    p.add_argument("--kd", type=_PositiveFloat, default=4.0,
+                   help="K_d (times I) (default: %(default)s; with --scenario the file's)",
+                   action=_StoreExplicit)
     p.add_argument("--limits", action="store_true",
                    help="the controller respects the actuator limits of the description")
+    _AddControllerArguments(p, compare=True)
+    p.add_argument("--max-wall-time", type=_PositiveFloat, default=COMPARE_PHYSICS_MAX_WALL_TIME,
+                   help="stop with an error when either run (the ideal model's, the twin's) "
+                        "takes longer than this, s of wall-clock time (default: %(default)s)")
     p.add_argument("--no-figures", action="store_true", help="write only the summary")
     p.add_argument("--animation", action="store_true",
                    help="also write physics_animation.html: both robots side by side in "
@@ -432,16 +519,33 @@ def _RunChecks(robot, quick: bool):
     return results
 
 
+def _LoadScenarioFile(args, refused=("robot", "trajectory")):
+    """The scenario of ``--scenario`` (None without one); the options that name what the file
+    names itself are refused beside it."""
+    if not getattr(args, "scenario", None):
+        return None
+    from mm_drake.scenarios.scenario import LoadScenario
+
+    explicit = getattr(args, "explicit", frozenset())
+    for option in refused:
+        if option in explicit:
+            flag = "--" + option.replace("_", "-")
+            raise ValueError(f"{flag} cannot be combined with --scenario: the scenario file "
+                             f"names the {option.replace('_', ' ')} (edit the file instead)")
+    return LoadScenario(args.scenario)
+
+
 def _CmdVerify(args: argparse.Namespace) -> int:
     """The robot's summary first (what was built: ``Robot.Summary``, its description warnings
     among its lines), then every check."""
-    import warnings
-
     from mm_drake.robots import RobotDescriptionWarning
 
+    scenario = _LoadScenarioFile(args, refused=("robot",))
+    spec, options = (args.robot, {}) if scenario is None else (scenario.robot,
+                                                              dict(scenario.robot_options))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RobotDescriptionWarning)  # the summary lists them
-        robot = _MakeRobot(args)
+        robot = MakeRobot(spec, args.task, args.convention, **options)
     summary = robot.Summary()
     if not args.json:
         print(summary.Format(), end="\n\n", flush=True)
@@ -456,57 +560,123 @@ def _CmdVerify(args: argparse.Namespace) -> int:
         from mm_drake.analysis.verification import FormatChecks
 
         print(FormatChecks(results))
-        print(f"({elapsed:.1f} s)")
+        print(f"(the checks took {elapsed:.1f} s)")
     return 0 if all(r.passed for r in results) else 1
 
 
-#: The robots with a scenario of their own (``simulate``, ``animate``): preset -> scenario.
-ROBOT_SCENARIOS = {"pioneer": "paper", "pioneer_cyton_5dof": "paper", "tiago": "tiago"}
+# ---- the run: always a Scenario ---------------------------------------------------------------
 
 
-def _RobotScenario(args) -> str:
-    """Which scenario ``simulate``/``animate`` run for ``--robot``: the paper's Figure 2 for the
-    pioneer, mm_drake.scenarios.tiago_example for tiago; a clear error for any other robot."""
-    name = ROBOT_SCENARIOS.get(args.robot)
-    if name is None:
-        what = ("a robot file" if args.robot not in _Presets() else f"the preset {args.robot!r}")
-        raise ValueError(
-            f"simulate and animate run a robot's own scenario: the pioneer's (the paper's "
-            f"Figure 2, mm_drake/scenarios/paper_example.py) or tiago's (a 6-D circle with a "
-            f"changing tool orientation, mm_drake/scenarios/tiago_example.py); {what} has none "
-            f"(--robot {args.robot}): describe its run as an mm_drake.scenarios.scenario.Scenario "
-            f"and call its Run(), or check the robot with 'mm-drake verify --robot "
-            f"{args.robot}'")
-    if name == "tiago" and args.trajectory != "circle":
-        raise ValueError(f"--trajectory {args.trajectory} is the pioneer's; tiago's scenario "
-                         "tracks its 6-D circle (--trajectory circle)")
-    return name
+class _CommandRun:
+    """What ``simulate``, ``animate`` and ``diagram`` run: the scenario with the options given
+    applied, what it is in words (``origin``), the robot if made already, the scene file the
+    animation draws (the scenario's, also when ``--controller analytic`` leaves it unused) and
+    notes printed before the run."""
+
+    def __init__(self, scenario, origin, robot=None, drawn_scene=None, notes=()):
+        self.scenario = scenario
+        self.origin = origin
+        self.robot = robot
+        self.drawn_scene = drawn_scene
+        self.notes = list(notes)
+
+    def Robot(self):
+        if self.robot is None:
+            self.robot = self.scenario.MakeRobot()
+        return self.robot
 
 
-def _Scenario(args, scenario="paper"):
-    """The robot's scenario with the command line's settings: (config, trajectory, Kp, Kd)."""
-    from dataclasses import replace
+_PIONEER_NAMES = ("pioneer", "pioneer_cyton_5dof")
 
-    if scenario == "tiago":
-        from mm_drake.scenarios.tiago_example import TIAGO_EXAMPLE
 
-        config = replace(TIAGO_EXAMPLE, duration=args.duration, accuracy=args.accuracy,
-                         integrator=args.integrator)
-        return config, config.MakeTrajectory(), args.kp, args.kd
+def _BaseRun(args) -> _CommandRun:
+    """The run of ``--scenario`` or of ``--robot`` (``mm_drake.scenarios.default.RobotScenario``;
+    with ``--trajectory lemniscate`` the pioneer's figure-eight)."""
+    scenario = _LoadScenarioFile(args)
+    if scenario is not None:
+        return _CommandRun(scenario, f"the scenario file {args.scenario}")
+    trajectory = getattr(args, "trajectory", None)
+    if trajectory == "lemniscate":
+        if args.robot not in _PIONEER_NAMES:
+            raise ValueError(f"--trajectory lemniscate is the pioneer's figure-eight (a planar "
+                             f"pose path); the run of --robot {args.robot} is its own (leave "
+                             "--trajectory out, or describe another path in a --scenario file)")
+        from mm_drake.scenarios.paper_example import PAPER_EXAMPLE
 
-    from mm_drake.scenarios.paper_example import PAPER_EXAMPLE
-    from mm_drake.trajectories import Lemniscate
+        return _CommandRun(PAPER_EXAMPLE.AsLemniscateScenario(),
+                    "the paper's robot, gains and options on a figure-eight "
+                    "(PaperExampleConfig.AsLemniscateScenario)")
+    from mm_drake.scenarios.default import RobotScenario, ScenarioOrigin
 
-    config = replace(PAPER_EXAMPLE, duration=args.duration, accuracy=args.accuracy,
-                     integrator=args.integrator)
-    if args.trajectory == "circle":
-        trajectory = config.MakeTrajectory()
-    else:
-        # A figure-eight of half-width 1 m through the circle's start region, one lap per
-        # period; the robot starts near its crossing point.
-        trajectory = Lemniscate(config.center, config.radius, 2 * config.period,
-                                heading="tangent", duration=config.duration)
-    return config, trajectory, args.kp, args.kd
+    robot = MakeRobot(args.robot)
+    return _CommandRun(RobotScenario(args.robot, robot), ScenarioOrigin(args.robot), robot)
+
+
+#: The options that replace a scenario's fields when given: option -> field.
+_SCENARIO_OVERRIDES = {"duration": "duration", "accuracy": "accuracy",
+                       "integrator": "integrator", "kp": "Kp", "kd": "Kd",
+                       "control_period": "control_period"}
+
+
+def _ApplyOptions(run: _CommandRun, args, command: str) -> _CommandRun:
+    """``run`` with the options given on the command line replacing its scenario's fields (the
+    others stay the scenario's); ``--controller analytic`` on a QP scenario drops its QP
+    options and scene from the controller (noted); ``--scene`` needs the QP."""
+    scenario = run.scenario
+    explicit = getattr(args, "explicit", frozenset())
+    changes = {field: getattr(args, dest) for dest, field in _SCENARIO_OVERRIDES.items()
+               if dest in explicit and hasattr(args, dest)}
+    if ("Kp" in changes) != ("Kd" in changes):
+        Kp, Kd = scenario.Gains()
+        changes.setdefault("Kp", Kp)
+        changes.setdefault("Kd", Kd)
+    if "Kp" in changes:
+        changes["natural_frequency"] = None
+    if command == "animate" and "duration" not in changes:
+        changes["duration"] = min(scenario.duration, ANIMATE_DEFAULT_DURATION)
+    drawn_scene = scenario.scene
+    controller = getattr(args, "controller", None)
+    if controller is not None:
+        changes["controller"] = controller
+        if controller == "analytic" and scenario.controller == "qp":
+            if scenario.qp or scenario.scene is not None:
+                run.notes.append("--controller analytic: the scenario's QP options and scene "
+                                 "are not used by the analytic law (animate still draws the "
+                                 "scene)")
+            changes.update(qp={}, scene=None)
+    scene = getattr(args, "scene", None)
+    if scene is not None:
+        if changes.get("controller", scenario.controller) != "qp":
+            raise ValueError(f"--scene {scene}: the obstacles are kept by the QP controller; "
+                             "add --controller qp (the analytic law of eqs. 9-11 keeps no "
+                             "distance)")
+        path = Path(scene).expanduser()
+        if not path.is_file():
+            raise ValueError(f"--scene {scene!r}: no such scene file")
+        changes["scene"] = drawn_scene = str(path.resolve())
+    if changes:
+        scenario = replace(scenario, **changes)
+    if scenario.log_period is None:
+        raise ValueError(f"{run.origin}: {command} writes logs and figures; its log_period must "
+                         "be a number of seconds, not none")
+    run.scenario, run.drawn_scene = scenario, drawn_scene
+    return run
+
+
+def _ControllerWords(scenario) -> str:
+    if scenario.controller == "qp":
+        period = scenario.QpOptions().period
+        return f"the whole-body QP at {period * 1e3:g} ms"
+    if scenario.control_period is not None:
+        return f"the analytic law (eqs. 9-11) sampled at {scenario.control_period * 1e3:g} ms"
+    return "the analytic law (eqs. 9-11, continuous)"
+
+
+def _PrintRunHeader(run: _CommandRun, robot, command: str):
+    s = run.scenario
+    print(f"{robot.name}: {run.origin}; {s.duration:g} s under {_ControllerWords(s)}")
+    for note in run.notes:
+        print(f"mm-drake {command}: note: {note}", file=sys.stderr)
 
 
 def EstimateEvaluations(eigenvalues: npt.ArrayLike, duration: float, accuracy: float,
@@ -537,135 +707,83 @@ def EstimateEvaluations(eigenvalues: npt.ArrayLike, duration: float, accuracy: f
     return 3.0 * max(steps)
 
 
-def _WarnIfStiff(command, model, config, Kp, Kd, max_evaluations):
-    """One line on stderr when the gains, not the duration, would set the simulation's cost:
-    error modes far faster than the logs resolve, many more evaluations than the 100 Hz logs
-    alone need, or more than the budget."""
+def _WarnIfStiff(command, model, scenario, max_evaluations):
+    """One line on stderr when the gains, not the duration, would set the simulation's cost of
+    a continuous law: error modes far faster than the logs resolve, many more evaluations than
+    the 100 Hz logs alone need, or more than the budget."""
     from mm_drake.control.gains import PredictedTaskEigenvalues, ValidateGain
 
+    if scenario.controller != "analytic" or scenario.control_period is not None:
+        return False  # a discrete controller: the integrator stops at every update anyway
     p = model.num_task_coordinates()
+    Kp, Kd = scenario.Gains()
     Kp, Kd = ValidateGain("Kp", Kp, p), ValidateGain("Kd", Kd, p)
     eigenvalues = PredictedTaskEigenvalues(Kp, Kd)
     fastest = eigenvalues[int(np.argmax(np.abs(eigenvalues)))]
     omega_n = math.sqrt(float(np.max(np.linalg.eigvalsh(Kp))))
     zeta = -float(fastest.real) / abs(fastest)
-    estimate = EstimateEvaluations(eigenvalues, config.duration, config.accuracy,
-                                    config.log_period)
-    needed = 3.0 * config.duration / config.log_period
+    estimate = EstimateEvaluations(eigenvalues, scenario.duration, scenario.accuracy,
+                                   scenario.log_period)
+    needed = 3.0 * scenario.duration / scenario.log_period
     if estimate > max_evaluations or (estimate >= 100_000 and estimate > 10 * needed):
         over = (f", over the budget --max-evaluations {max_evaluations}"
                 if estimate > max_evaluations else "")
         print(f"mm-drake {command}: warning: stiff gains: error modes up to "
               f"{abs(fastest):.3g} rad/s (omega_n = {omega_n:.3g} rad/s, zeta = {zeta:.2g}) "
-              f"need roughly {estimate:.1e} derivative evaluations for {config.duration:g} s"
-              f"{over} ({config.duration:g} s logged at {1 / config.log_period:g} Hz alone "
-              f"need ~{needed:.0e})", file=sys.stderr)
+              f"need roughly {estimate:.1e} derivative evaluations for {scenario.duration:g} s"
+              f"{over} ({scenario.duration:g} s logged at {1 / scenario.log_period:g} Hz "
+              f"alone need ~{needed:.0e})", file=sys.stderr)
         return True
     return False
 
 
-#: The options ``simulate --scenario`` may combine with the file (they replace its fields).
-_SCENARIO_OVERRIDES = {"duration": "duration", "accuracy": "accuracy",
-                       "integrator": "integrator", "kp": "Kp", "kd": "Kd"}
-
-
-def _ScenarioFromFile(args):
-    """The scenario of ``--scenario`` with the options given on the command line applied."""
-    from dataclasses import replace
-
-    from mm_drake.scenarios.scenario import LoadScenario
-
-    explicit = getattr(args, "explicit", frozenset())
-    for option in ("robot", "trajectory"):
-        if option in explicit:
-            raise ValueError(f"--{option} cannot be combined with --scenario: the scenario file "
-                             f"names the {option} (edit the file instead)")
-    scenario = LoadScenario(args.scenario)
-    changes = {field: getattr(args, dest) for dest, field in _SCENARIO_OVERRIDES.items()
-               if dest in explicit}
-    if ("Kp" in changes) != ("Kd" in changes):
-        Kp, Kd = scenario.Gains()
-        changes.setdefault("Kp", Kp)
-        changes.setdefault("Kd", Kd)
-    if "Kp" in changes:
-        changes["natural_frequency"] = None
-    scenario = replace(scenario, **changes) if changes else scenario
-    if scenario.log_period is None:
-        raise ValueError(f"scenario file {args.scenario}: simulate writes logs and figures; "
-                         "its log_period must be a number of seconds, not none")
-    return scenario
-
-
-def _SimulateScenarioFile(command, args, progress_bar: bool):
-    scenario = _ScenarioFromFile(args)
-    robot = scenario.MakeRobot()
-    closed_loop = scenario.Build(robot)
-    Kp, Kd = scenario.Gains()
-    _WarnIfStiff(command, robot.model, scenario, Kp, Kd, args.max_evaluations)
-    q0, eta0 = scenario.InitialState(robot.model, closed_loop.trajectory)
-    result = _SimulateWithProgress(closed_loop, scenario, q0, eta0, progress_bar,
-                                   args.max_evaluations)
-    return closed_loop, result
+def _PreparedRun(command, args) -> _CommandRun:
+    """The run ``command`` makes of its options (checked, before any simulation)."""
+    return _ApplyOptions(_BaseRun(args), args, command)
 
 
 def _SimulateScenario(command, args, progress_bar: bool):
-    from mm_drake.systems.closed_loop import BuildClosedLoop
-
-    if getattr(args, "scenario", None):
-        return _SimulateScenarioFile(command, args, progress_bar)
-    robot = MakeRobot(args.robot)
-    scenario = _RobotScenario(args)
-    config, trajectory, Kp, Kd = _Scenario(args, scenario)
-    model = robot.model
-    if scenario == "tiago":
-        from mm_drake.scenarios.tiago_example import BuildTiagoExample
-
-        closed_loop = BuildTiagoExample(config, robot=robot, Kp=Kp, Kd=Kd)
-    else:
-        closed_loop = BuildClosedLoop(
-            robot, trajectory, Kp, Kd, null_space=config.null_space,
-            null_space_damping=config.null_space_damping,
-            manipulability_gain=config.manipulability_gain, log_period=config.log_period,
-            desired_input=config.desired_input)
-    _WarnIfStiff(command, model, config, Kp, Kd, args.max_evaluations)
-    q0 = np.array(config.q0)
-    if args.trajectory != "circle":
-        # Start with the end effector 0.1 m off the path's start and at rest.
-        r0 = trajectory.value(0.0)[:, 0]
-        q0 = np.array([0.0, 0.0, r0[2], 0.25, -0.25])
-        q0[:2] += r0[:2] - model.CalcPosture(q0)[:2] + [0.1, -0.05]
-    result = _SimulateWithProgress(closed_loop, config, q0, config.eta0, progress_bar,
-                                   args.max_evaluations)
-    return closed_loop, result
+    """Builds and simulates the run of ``args``: (the run, its closed loop, the result)."""
+    run = _PreparedRun(command, args)
+    scenario = run.scenario
+    robot = run.Robot()
+    closed_loop = scenario.Build(robot)
+    _PrintRunHeader(run, robot, command)
+    _WarnIfStiff(command, robot.model, scenario, args.max_evaluations)
+    result = _SimulateWithProgress(closed_loop, scenario, progress_bar, args.max_evaluations)
+    return run, closed_loop, result
 
 
-def _SimulateWithProgress(closed_loop, config, q0, eta0, progress_bar, max_evaluations):
-    """``Simulate`` with ``config``'s duration, integrator and accuracy, a progress bar and the
-    evaluation budget (over it: one line saying how far the run got)."""
-    from mm_drake.systems.closed_loop import Simulate, SimulationBudgetError
+def _SimulateWithProgress(closed_loop, scenario, progress_bar, max_evaluations):
+    """``scenario.RunClosedLoop`` (its duration, start, integrator, accuracy and limits) with a
+    progress bar and the evaluation budget (over it: one line saying how far the run got)."""
+    from mm_drake.systems.closed_loop import SimulationBudgetError
 
     bar = None
     callback = None
     if progress_bar:
         from tqdm import tqdm
 
-        bar = tqdm(total=config.duration, unit="s sim", desc="simulating",
+        bar = tqdm(total=scenario.duration, unit="s sim", desc="simulating",
                    bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} s [{elapsed}<{remaining}]")
 
         def callback(t, duration):
             if t - bar.n >= 0.05 or t >= duration:
                 bar.update(t - bar.n)
     try:
-        return Simulate(closed_loop, config.duration, q0=q0, eta0=eta0,
-                        integrator=config.integrator, accuracy=config.accuracy,
-                        progress=callback, max_derivative_evaluations=max_evaluations)
+        return scenario.RunClosedLoop(closed_loop, progress=callback,
+                                      max_derivative_evaluations=max_evaluations)
     except SimulationBudgetError as err:
+        discrete = closed_loop.control_period is not None
+        why = (f"the controller updates every {closed_loop.control_period:g} s, and the "
+               "integrator stops at each update: shorten --duration or raise --max-evaluations"
+               if discrete else
+               "large gains make the closed loop stiff: lower --kp/--kd, loosen --accuracy, "
+               "shorten --duration, or raise --max-evaluations")
         raise _CommandError(
             f"the simulation stopped at t = {err.time:.4g} s of {err.duration:g} s after "
             f"{err.derivative_evaluations} derivative evaluations ({err.wall_time:.1f} s), "
-            f"over the budget --max-evaluations {max_evaluations}; large gains make the "
-            "closed loop stiff: lower --kp/--kd, loosen --accuracy, shorten --duration, or "
-            "raise --max-evaluations") from None
+            f"over the budget --max-evaluations {max_evaluations}; {why}") from None
     finally:
         if bar is not None:
             bar.close()
@@ -687,7 +805,7 @@ def _WriteSimulation(closed_loop, result, out: Path, figures: bool, extra_files=
         from mm_drake.analysis.plots import PlotJointLimits, WritePaperFigures
 
         files += WritePaperFigures(result, out, damping_threshold=(
-            closed_loop.controller.singularity_damping.threshold))
+            closed_loop.controller.law.damping.threshold))
         if limited:
             law = closed_loop.controller.law
             files += PlotJointLimits(result, closed_loop.robot.position_limits(), out,
@@ -698,7 +816,7 @@ def _WriteSimulation(closed_loop, result, out: Path, figures: bool, extra_files=
         summary["units"]["min_joint_limit_margin"] = "m or rad"
     summary_path = out / "summary.json"
     summary["files"] = [str(f) for f in [*extra_files, *files, summary_path]]
-    summary_path.write_text(json.dumps(summary, indent=2) + "\n")
+    summary_path.write_text(json.dumps(summary, indent=2, allow_nan=False) + "\n")
     return summary
 
 
@@ -708,26 +826,69 @@ def _Vector(values, units) -> str:
     return "[" + ", ".join(f"{x:+.3e} {u}" for x, u in zip(values, units)) + "]"
 
 
+#: The width of the summaries' labels.
+_LABEL = 44
+
+
+def _Count(count: int, noun: str) -> str:
+    """"1 file", "3 files"."""
+    return f"{count} {noun}" if count == 1 else f"{count} {noun}s"
+
+
+def _Line(label: str, text: str) -> str:
+    return f"{label:<{_LABEL}} {text}"
+
+
+def _QpLines(qp: dict | None) -> list[str]:
+    """The QP's record of a run in words: which constraint groups were active in which share
+    of the control steps, whether any step relaxed or failed, the median solve time."""
+    if qp is None:
+        return []
+    groups = {g: f for g, f in qp["active_fraction"].items() if g != "dynamics"}
+    active = ", ".join(f"{g} {100 * f:.1f} %" for g, f in groups.items()) or "none"
+    relaxed = qp["relaxed_fraction"]
+    return [
+        _Line(f"QP: steps with a constraint active ({qp['steps']} steps)", active),
+        _Line("QP: steps relaxed, failed solves",
+              f"{100 * relaxed:.1f} % relaxed ({'some constraint gave way' if relaxed else 'none'}"
+              f"), {qp['failed_steps']} failed"),
+        _Line("QP: median solve time", f"{qp['solve_time_median'] * 1e6:.0f} us"),
+    ]
+
+
 def _PrintSummary(summary: dict):
     u = summary["units"]
-    print(f"initial error r~(0)          {_Vector(summary['initial_error'], u['initial_error'])}")
-    print(f"final error r~(T)            {_Vector(summary['final_error'], u['final_error'])}")
-    print(f"peak |r~| over the last 5 s  "
-          f"{_Vector(summary['max_abs_error_last_5_s'], u['max_abs_error_last_5_s'])}")
-    print(f"peak |tau|                   {_Vector(summary['max_abs_tau'], u['max_abs_tau'])}")
-    print(f"peak base speed              {summary['max_base_speed']:.3f} {u['max_base_speed']}")
+    duration, tail = summary["duration"], summary["tail_window"]
+    print(_Line("initial error r~(0)", _Vector(summary["initial_error"], u["initial_error"])))
+    print(_Line(f"final error r~(T), T = {duration:g} s",
+                _Vector(summary["final_error"], u["final_error"])))
+    window = ("over the whole run" if tail >= duration - 1e-9 else f"over the last {tail:g} s")
+    print(_Line(f"peak |r~| {window}", _Vector(summary["max_abs_error_tail"],
+                                               u["max_abs_error_tail"])))
+    print(_Line("peak |tau|", _Vector(summary["max_abs_tau"], u["max_abs_tau"])))
+    print(_Line("peak base speed", f"{summary['max_base_speed']:.3f} {u['max_base_speed']}"))
     if summary["max_abs_lambda"]:
-        print(f"peak |lambda|                "
-              f"{_Vector(summary['max_abs_lambda'], u['max_abs_lambda'])}")
-    print(f"min manipulability           {summary['min_manipulability']:.4f} "
-          f"{u['min_manipulability']}")
+        print(_Line("peak |lambda|", _Vector(summary["max_abs_lambda"], u["max_abs_lambda"])))
+    print(_Line("min manipulability sqrt(det(B B^T))",
+                f"{summary['min_manipulability']:.4f} {u['min_manipulability']}"))
     if "min_joint_limit_margin" in summary:
-        print(f"min margin to joint limits   {summary['min_joint_limit_margin']:.4f} "
-              f"{u['min_joint_limit_margin']}")
-    print(f"steps, derivative evals      {summary['steps']}, "
-          f"{summary['derivative_evaluations']}")
-    print(f"wall time, real-time factor  {summary['wall_time']:.2f} s, "
-          f"{summary['real_time_factor']:.1f}")
+        print(_Line("min margin to joint limits",
+                    f"{summary['min_joint_limit_margin']:.4f} {u['min_joint_limit_margin']}"))
+    limits = summary.get("limits")
+    if limits is not None:
+        crossed = sorted({c["name"] for c in limits.get("crossings", [])})
+        print(_Line("limits of the description crossed",
+                    ", ".join(crossed) + " (see summary.json 'limits')" if crossed else "none"))
+    controller = summary["controller"]
+    period = controller["control_period"]
+    print(_Line("controller", controller["kind"] + (f", every {period * 1e3:g} ms" if period
+                                                     else ", continuous")))
+    for line in _QpLines(controller["qp"]):
+        print(line)
+    print(_Line("integrator steps, derivative evaluations",
+                f"{summary['steps']}, {summary['derivative_evaluations']}"))
+    print(_Line("simulation wall time, real-time factor",
+                f"{summary['wall_time']:.2f} s, {summary['real_time_factor']:.1f}"))
 
 
 def _FigureNames():
@@ -741,17 +902,19 @@ def _CmdSimulate(args: argparse.Namespace) -> int:
     out = _PrepareFolder(args.out, "--out")
     _CheckTargets(out, [*_SIMULATION_FILES, *([] if args.no_figures else _FigureNames())],
                   "--out")
-    closed_loop, result = _SimulateScenario("simulate", args,
-                                            progress_bar=not args.no_progress)
+    _, closed_loop, result = _SimulateScenario("simulate", args,
+                                               progress_bar=not args.no_progress)
     summary = _WriteSimulation(closed_loop, result, out, figures=not args.no_figures)
     _PrintSummary(summary)
-    print(f"wrote {len(summary['files'])} files to {out}/ (listed in summary.json)")
+    print(f"wrote {_Count(len(summary['files']), 'file')} to {out}/ (listed in "
+          "summary.json)")
     return 0
 
 
-#: The configuration drawn in diagrams/robot_sketch.* (the paper's Figure 1 is a sketch of
-#: the chain; any q shows its frames): base at (0.3, 0.2) turned 1.3 rad, so that from the
-#: sketch's default view the axle runs across the line of sight and both wheels show; arm bent.
+#: The configuration drawn in diagrams/robot_sketch.* for the paper's robot (the paper's
+#: Figure 1 is a sketch of the chain; any q shows its frames): base at (0.3, 0.2) turned
+#: 1.3 rad, so that from the sketch's default view the axle runs across the line of sight and
+#: both wheels show; arm bent. Other robots are drawn at their run's start.
 SKETCH_Q = (0.3, 0.2, 1.3, 0.6, -0.9)
 
 
@@ -760,22 +923,34 @@ def _CmdDiagram(args: argparse.Namespace) -> int:
     names = [f"{args.name}.dot", f"{args.name}.svg", f"{_SKETCH_STEM}.svg",
              f"{_SKETCH_STEM}.png"]
     _CheckTargets(out, names, "--out")
-    from mm_drake.analysis.visualization import DiagramToGraphviz, SaveKinematicSketch
-    from mm_drake.scenarios.paper_example import BuildPaperExample
-
-    closed_loop = BuildPaperExample()
-    dot_path, svg_path = out / names[0], out / names[1]
-    for path in (dot_path, svg_path):  # a plain stem cannot leave --out; say so if it did
+    for path in (out / names[0], out / names[1]):  # a plain stem cannot leave --out
         if path.resolve().parent != out.resolve():
             raise _CommandError(f"--name {args.name!r} would write outside --out")
+    from mm_drake.analysis.visualization import DiagramToGraphviz, SaveKinematicSketch
+    from mm_drake.kinematics.chain import SerialChain
+    from mm_drake.robots import PioneerCyton5Dof
+
+    run = _PreparedRun("diagram", args)
+    robot = run.Robot()
+    closed_loop = run.scenario.Build(robot)
+    dot_path, svg_path = out / names[0], out / names[1]
     files = DiagramToGraphviz(closed_loop.diagram, dot_path, svg_path)
+    print(f"{robot.name}: the closed loop of {run.origin} under "
+          f"{_ControllerWords(run.scenario)}")
     print(f"wrote {files.dot_path}")
     if files.svg_path is not None:
-        print(f"wrote {files.svg_path}")
-    else:
-        print(f"no SVG: {files.svg_skipped_reason}")
+        print(f"wrote {files.svg_path}")  # else DiagramToGraphviz warned, saying why
+    if not isinstance(closed_loop.model.chain, SerialChain):
+        print(f"no kinematic sketch: it draws Denavit-Hartenberg chains (the paper's Figure 1); "
+              f"{robot.name}'s chain comes from its URDF")
+        return 0
+    paper = isinstance(robot, PioneerCyton5Dof) and not robot.wheel_level
+    q = (SKETCH_Q if paper else
+         run.scenario.InitialState(closed_loop.model, closed_loop.trajectory)[0])
+    # The base outline is the Pioneer 3-DX's (BaseFootprint's default); others show the chain.
+    sketch = {} if paper else {"base_footprint": None}
     for name in names[2:]:
-        path = SaveKinematicSketch(closed_loop.model, SKETCH_Q, out / name)
+        path = SaveKinematicSketch(closed_loop.model, q, out / name, **sketch)
         print(f"wrote {path}")
     return 0
 
@@ -789,16 +964,22 @@ def _CmdAnimate(args: argparse.Namespace) -> int:
         html = out / "animation.html"
     from mm_drake.analysis.visualization import SaveAnimationHtml
 
-    closed_loop, result = _SimulateScenario("animate", args, progress_bar=False)
+    run, closed_loop, result = _SimulateScenario("animate", args, progress_bar=False)
+    scene = None
+    if run.drawn_scene is not None:
+        from mm_drake.scene import LoadScene
+
+        scene = LoadScene(run.drawn_scene)
     # The end effector's positions: (x, y) of a planar task (drawn at the end effector's
     # height), (x, y, z) of a task that has them.
     names = closed_loop.model.task_coordinate_names()
     columns = 3 if tuple(names[:3]) == ("x_E", "y_E", "z_E") else 2
     SaveAnimationHtml(html, result.times, result.q, robot=closed_loop.robot,
                       r_desired_path=result.r_d[:, :columns],
-                      r_actual_path=result.r[:, :columns])
+                      r_actual_path=result.r[:, :columns], scene=scene)
+    drawn = f", the scene's {len(scene.obstacles)} obstacles drawn" if scene is not None else ""
     print(f"wrote {html} ({html.stat().st_size / 1e6:.1f} MB, {result.times[-1]:.1f} s of "
-          "motion); open it in a browser")
+          f"motion{drawn}); open it in a browser")
     return 0
 
 
@@ -809,6 +990,7 @@ def _CmdDemo(args: argparse.Namespace) -> int:
     from mm_drake.analysis.printing import FormatModel, ModelLatexDocument
     from mm_drake.analysis.verification import FormatChecks
     from mm_drake.robots import PioneerCyton5Dof
+    from mm_drake.scenarios.paper_example import PAPER_EXAMPLE
 
     robot = PioneerCyton5Dof()
     model = robot.model
@@ -830,13 +1012,10 @@ def _CmdDemo(args: argparse.Namespace) -> int:
     print("=" * 100)
     print("The paper's Figure 2 scenario (mm_drake/scenarios/paper_example.py)")
     print("=" * 100)
-    sim_args = argparse.Namespace(
-        robot="pioneer_cyton_5dof", trajectory="circle",
-        duration=5.0 if args.quick else DEFAULT_DURATION, kp=DEFAULT_KP, kd=DEFAULT_KD,
-        accuracy=DEFAULT_ACCURACY, integrator=DEFAULT_INTEGRATOR,
-        max_evaluations=DEFAULT_MAX_EVALUATIONS)
-    closed_loop, result = _SimulateScenario("demo", sim_args,
-                                            progress_bar=sys.stderr.isatty())
+    scenario = PAPER_EXAMPLE.AsScenario(5.0 if args.quick else None)
+    closed_loop = scenario.Build(robot)
+    result = _SimulateWithProgress(closed_loop, scenario, sys.stderr.isatty(),
+                                   DEFAULT_MAX_EVALUATIONS)
     summary = _WriteSimulation(closed_loop, result, out, figures=True,
                                extra_files=[latex_path, verification_path])
     _PrintSummary(summary)
@@ -846,14 +1025,100 @@ def _CmdDemo(args: argparse.Namespace) -> int:
     return 0 if all(r.passed for r in results) else 1
 
 
-#: compare-physics's robots and their scenario settings: the arm's posture at the start, the
-#: controller's null-space term, the circle's radius (the pioneer's arm straight ahead; TIAGo's
-#: arm folded in front of it, away from its joint limits and singularities).
+#: compare-physics's own settings for the presets that have them: the arm's posture at the
+#: start, the controller's null-space term, the circle's radius (the pioneer's arm straight
+#: ahead; TIAGo's arm folded in front of it, away from its joint limits and singularities).
+#: Any other robot: the arm at its default run's start posture
+#: (``mm_drake.scenarios.default.DefaultStartPosture``), ``"damping"``, 1 m.
 COMPARE_PHYSICS_ROBOTS = {
     "pioneer": {"arm_posture": None, "null_space": "manipulability", "radius": 1.0},
+    "pioneer_cyton_5dof": {"arm_posture": None, "null_space": "manipulability", "radius": 1.0},
     "tiago": {"arm_posture": (0.15, 0.2, -0.3, -1.2, 1.8, -1.5, 0.8, 0.0),
               "null_space": "damping", "radius": 1.5},
 }
+#: The circle-only options compare-physics refuses beside --scenario.
+_CIRCLE_OPTIONS = ("speed", "radius", "ramp_time")
+
+
+def _ComparisonFromScenario(scenario, robot, args):
+    """(ComparisonScenario, controller options, integrator options) of a scenario file's run on
+    the wheel-level ``robot``: its trajectory, its start (q0 with the wheel angles at 0 where it
+    gives the base-level q), its gains and controller; the given --duration, --kp, --kd
+    replace the file's."""
+    from mm_drake.contact.scenarios import ComparisonScenario
+
+    model = robot.model
+    n = model.num_positions()
+    changes = {}
+    explicit = args.explicit
+    if "duration" in explicit:
+        changes["duration"] = args.duration
+    if "kp" in explicit or "kd" in explicit:
+        Kp, Kd = scenario.Gains()
+        changes.update(Kp=args.kp if "kp" in explicit else Kp,
+                       Kd=args.kd if "kd" in explicit else Kd, natural_frequency=None)
+    if scenario.eta0 is not None and any(v != 0.0 for v in scenario.eta0):
+        raise ValueError(f"--scenario {args.scenario}: compare-physics starts both runs at rest "
+                         f"(the twin from the model's q0 with its wheels rolling at η0 = 0); the "
+                         f"file's eta0 is {list(scenario.eta0)}")
+    q0 = list(scenario.q0) if scenario.q0 is not None else None
+    wheels = n - model.chain.num_joints()
+    if q0 is not None and len(q0) == n - wheels:
+        q0 += [0.0] * wheels  # the wheel angles, which the base-level q has not
+    changes.update(q0=None if q0 is None else tuple(q0), eta0=None)
+    scenario = replace(scenario, **changes)
+    trajectory = scenario.MakeTrajectory(model)
+    q0, _ = scenario.InitialState(model, trajectory)
+    Kp, Kd = (np.asarray(k, dtype=float).tolist() for k in scenario.Gains())
+    comparison = ComparisonScenario(trajectory=trajectory, q0=q0, duration=scenario.duration,
+                                    Kp=Kp, Kd=Kd)
+    options = dict(null_space=scenario.null_space,
+                   null_space_damping=scenario.null_space_damping,
+                   manipulability_gain=scenario.manipulability_gain,
+                   **scenario.controller_options)
+    if scenario.controller_mass_scale != 1.0:
+        options["controller_dynamics"] = robot.MakeDynamics(
+            mass_scale=scenario.controller_mass_scale)
+    return scenario, comparison, options
+
+
+def _ComparisonControllerOptions(args, scenario):
+    """The controller of compare-physics: the scenario's (or the analytic law) with the options
+    given; the QP's friction budget from --mu (times COMPARE_PHYSICS_FRICTION_SAFETY) unless the
+    scenario's QP options give one, at the twin's step unless a period is given."""
+    from mm_drake.control.qp import DEFAULT_CONTROL_PERIOD, FrictionBudget, QpOptions
+
+    controller = args.controller or (scenario.controller if scenario is not None else "analytic")
+    period = args.control_period if args.control_period is not None else (
+        scenario.control_period if scenario is not None else None)
+    scene = args.scene or (scenario.scene if scenario is not None and controller == "qp"
+                           else None)
+    if args.scene is not None and controller != "qp":
+        raise ValueError(f"--scene {args.scene}: the obstacles are kept by the QP controller; "
+                         "add --controller qp")
+    if controller == "analytic":
+        if period is not None:
+            raise ValueError("--control-period: the contact twin runs the analytic law at its "
+                             "own step (--time-step); a sampled analytic law is not compared")
+        return {}, None
+    qp = (scenario.QpOptions() if scenario is not None and scenario.controller == "qp"
+          else QpOptions())
+    if qp.friction is None:
+        qp = replace(qp, friction=FrictionBudget(mu=args.mu,
+                                                 safety=COMPARE_PHYSICS_FRICTION_SAFETY))
+    if period is not None:
+        qp = replace(qp, period=period)
+    elif qp.period == DEFAULT_CONTROL_PERIOD:
+        qp = replace(qp, period=args.time_step)  # like for like with the twin's QP
+    options = {"controller": "qp", "qp": qp}
+    if scene is not None:
+        from mm_drake.scene import LoadScene
+
+        path = Path(scene).expanduser()
+        if not path.is_file():
+            raise ValueError(f"--scene {scene!r}: no such scene file")
+        options["scene"] = LoadScene(path)
+    return options, qp
 
 
 def _CmdComparePhysics(args: argparse.Namespace) -> int:
@@ -869,49 +1134,109 @@ def _CmdComparePhysics(args: argparse.Namespace) -> int:
     from mm_drake.contact.plots import WriteComparisonFigures
     from mm_drake.contact.scenarios import CircleScenario
     from mm_drake.contact.twin import ContactParameters
-    from mm_drake.robots import MakeRobot as MakeAnyRobot
 
-    settings = COMPARE_PHYSICS_ROBOTS[args.robot]
-    robot = MakeAnyRobot(args.robot, wheel_level=True)
-    scenario = CircleScenario(robot, radius=args.radius or settings["radius"], speed=args.speed,
-                              ramp_time=args.ramp_time, duration=args.duration,
-                              arm_posture=settings["arm_posture"], Kp=args.kp, Kd=args.kd)
+    scenario = _LoadScenarioFile(args, refused=("robot", *_CIRCLE_OPTIONS))
     parameters = ContactParameters(mu=args.mu, time_step=args.time_step,
                                    approximation=args.approximation)
-    comparison = ComparePhysics(robot, scenario, parameters,
+    controller, qp = _ComparisonControllerOptions(args, scenario)
+    integration = {}
+    if scenario is not None:
+        robot = MakeWheelLevelRobot(scenario.robot, **scenario.robot_options)
+        scenario, comparison, options = _ComparisonFromScenario(scenario, robot, args)
+        integration = {"integrator": scenario.integrator, "accuracy": scenario.accuracy}
+        origin = f"the scenario file {args.scenario}"
+    else:
+        robot = MakeWheelLevelRobot(args.robot)
+        settings = COMPARE_PHYSICS_ROBOTS.get(args.robot)
+        if settings is None:
+            from mm_drake.scenarios.default import DefaultStartPosture
+
+            n_arm = robot.model.chain.num_joints() - 3
+            settings = {"arm_posture": DefaultStartPosture(robot)[3:3 + n_arm],
+                        "null_space": "damping", "radius": 1.0}
+        comparison = CircleScenario(robot, radius=args.radius or settings["radius"],
+                                    speed=args.speed, ramp_time=args.ramp_time,
+                                    duration=args.duration,
+                                    arm_posture=settings["arm_posture"], Kp=args.kp, Kd=args.kd)
+        options = {"null_space": settings["null_space"]}
+        origin = (f"a circle of radius {comparison.trajectory.radius:g} m at "
+                  f"{comparison.trajectory.speed:g} m/s, reached in {args.ramp_time:g} s "
+                  "from rest")
+    words = ("the analytic law (eqs. 9-11)" if qp is None else
+             f"the whole-body QP at {qp.period * 1e3:g} ms, friction budget "
+             f"{qp.friction.safety:g} x mu = {qp.friction.safety * qp.friction.mu:g}")
+    print(f"{robot.name}: {origin}; {comparison.duration:g} s under {words}; the contact twin "
+          f"at a {args.time_step:g} s step")
+    from mm_drake.systems.closed_loop import SimulationBudgetError
+
+    try:
+        result = ComparePhysics(robot, comparison, parameters,
                                 actuator_limits=True if args.limits else None,
-                                null_space=settings["null_space"])
-    summary = comparison.Summary()
-    files = [] if args.no_figures else WriteComparisonFigures(comparison, out)
+                                max_wall_time=args.max_wall_time,
+                                **integration, **options, **controller)
+    except SimulationBudgetError as err:
+        raise _CommandError(
+            f"the ideal model's run stopped at t = {err.time:.4g} s of {err.duration:g} s "
+            f"after {err.wall_time:.1f} s, over the budget --max-wall-time "
+            f"{args.max_wall_time:g} s; a faster path (--speed) or larger gains make it stiff: "
+            "slow it down or raise --max-wall-time") from None
+    except RuntimeError as err:
+        if "max_wall_time" not in str(err):
+            raise
+        raise _CommandError(f"{err} (--max-wall-time {args.max_wall_time:g} s): slow the path "
+                            "down (--speed), lengthen --time-step, or raise "
+                            "--max-wall-time") from None
+    summary = result.Summary()
+    files = [] if args.no_figures else WriteComparisonFigures(result, out)
     if args.animation:
         from mm_drake.contact.visualization import SaveComparisonAnimationHtml
 
-        files.append(SaveComparisonAnimationHtml(out / animation[0], comparison))
+        files.append(SaveComparisonAnimationHtml(out / animation[0], result))
     summary_path = out / "summary.json"
     summary["files"] = [str(f) for f in [*files, summary_path]]
     summary_path.write_text(json.dumps(summary, indent=2) + "\n")
-    e, b = summary["prediction_error"], summary["friction_budget"]
-    print(f"{summary['robot']}, mu = {args.mu:g}, {summary['duration']:.1f} s, the base travels "
-          f"{summary['distance_travelled']:.2f} m")
-    print(f"prediction error (end effector)  {e['end_effector_max']:.3e} m = "
-          f"{e['end_effector_max_percent_of_distance']:.3f} % of its distance; base "
-          f"{e['base_max']:.3e} m = {e['base_max_percent_of_distance']:.3f} %")
-    print(f"ideal model holds                {'yes' if summary['ideal_model_holds'] else 'NO'}")
-    print(f"friction budget                  {b['budget']:.3f} m/s^2 (mu g x "
-          f"{b['wheel_weight_share']:.3f} on the driven wheels); peak base acceleration "
-          f"{b['peak_base_acceleration']:.3f} m/s^2 = {b['peak_over_budget']:.2f} of it")
-    print(f"lateral slip (max, left/right)   {summary['slip']['lateral_max'][0]:.2e}, "
-          f"{summary['slip']['lateral_max'][1]:.2e} m/s (v w dt artefact "
-          f"{summary['slip']['discrete_artefact_max']:.2e})")
-    print(f"odometry drift (final)           "
-          f"{summary['odometry_drift']['position_final']:.3e} m = "
-          f"{summary['odometry_drift']['position_final_percent_of_distance']:.3f} %")
-    c = summary["cost"]
-    print(f"cost                             contact {c['contact_wall_time']:.2f} s (real-time "
-          f"factor {c['contact_real_time_factor']:.1f}), {c['contact_over_ideal']:.1f} x the "
-          "ideal closed loop")
-    print(f"wrote {len(summary['files'])} files to {out}/ (listed in summary.json)")
+    _PrintComparison(summary, args.mu)
+    print(f"wrote {_Count(len(summary['files']), 'file')} to {out}/ (listed in "
+          "summary.json)")
     return 0
+
+
+def _PrintComparison(summary: dict, mu: float):
+    from mm_drake.contact.compare import BREAK_THRESHOLD_PERCENT, SLIP_THRESHOLD
+
+    e, b, slip = summary["prediction_error"], summary["friction_budget"], summary["slip"]
+    print(f"{summary['robot']}, mu = {mu:g}, {summary['duration']:.1f} s: the ideal base "
+          f"travels {summary['distance_travelled']:.2f} m, its end effector "
+          f"{summary['end_effector_distance_travelled']:.2f} m")
+    print(_Line("prediction error, end effector (max)",
+                f"{e['end_effector_max']:.3e} m = {e['end_effector_max_percent_of_distance']:.3f}"
+                " % of the distance it travels"))
+    print(_Line("prediction error, base (max)",
+                f"{e['base_max']:.3e} m = {e['base_max_percent_of_distance']:.3f} % of the "
+                "distance it travels"))
+    print(_Line(f"ideal model holds (<= {BREAK_THRESHOLD_PERCENT:g} % of the path)",
+                "yes" if summary["ideal_model_holds"] else "NO"))
+    print(_Line("friction budget", f"{b['budget']:.3f} m/s^2 (mu g x "
+                f"{b['wheel_weight_share']:.3f} of the weight on the driven wheels); peak base "
+                f"acceleration {b['peak_base_acceleration']:.3f} m/s^2 = "
+                f"{b['peak_over_budget']:.2f} of it"))
+    print(_Line("lateral slip speed (max, left/right)",
+                f"{slip['lateral_max'][0]:.2e}, {slip['lateral_max'][1]:.2e} m/s (v w dt "
+                f"artefact {slip['discrete_artefact_max']:.2e} m/s)"))
+    print(_Line(f"wheels roll (slip <= {SLIP_THRESHOLD * 1e3:g} mm/s + artefact)",
+                "yes" if slip["wheels_roll"] else "NO"))
+    print(_Line("odometry drift (final)",
+                f"{summary['odometry_drift']['position_final']:.3e} m = "
+                f"{summary['odometry_drift']['position_final_percent_of_distance']:.3f} % of the "
+                "base's distance"))
+    print(_Line("controller", summary["controller"]))
+    for line in _QpLines(summary.get("qp")):
+        print(line)
+    c = summary["cost"]
+    print(_Line("wall time, contact twin (real-time factor)",
+                f"{c['contact_wall_time']:.2f} s ({c['contact_real_time_factor']:.1f}), "
+                f"{c['contact_over_ideal']:.1f} x the ideal closed loop's "
+                f"{c['ideal_wall_time']:.2f} s"))
 
 
 def _CmdCampaign(args: argparse.Namespace) -> int:
@@ -966,15 +1291,18 @@ def _CmdCampaign(args: argparse.Namespace) -> int:
     report = WriteReport(results, out)
     rate = 60.0 * info["ran"] / info["wall_time"] if info["wall_time"] > 0 else float("nan")
     print(f"ran {info['ran']} runs in {info['wall_time']:.1f} s ({rate:.1f} runs/min); "
-          f"{len(results)} of {len(campaign)} done")
-    print(f"success rate {report['success_rate']:.3f} ({report['ok']} ok, {report['failed']} "
-          f"failed{': ' if report['failures'] else ''}"
-          f"{', '.join(f'{k} {v}' for k, v in sorted(report['failures'].items()))})")
+          f"{len(results)} of {len(campaign)} runs done")
+    succeeded = sum(bool(r.get("success")) for r in results.records)
+    kinds = ", ".join(f"{k} {v}" for k, v in sorted(report["failures"].items()))
+    print(f"success rate {report['success_rate']:.3f}: {succeeded} of {len(results)} runs met "
+          f"the criteria; {report['ok']} ran to the end, {report['failed']} did not"
+          f"{' (' + kinds + ')' if kinds else ''}")
     for entry in report["worst"][:3]:
         if entry.get("scenario_file"):
             print(f"  worst: run {entry['index']} ({entry['status']}): mm-drake simulate "
                   f"--scenario {entry['scenario_file']}")
-    print(f"wrote {out}/runs.jsonl, {out}/report.json and {len(report['files']) - 1} more files")
+    print(f"wrote {out}/runs.jsonl, {out}/report.json and "
+          f"{_Count(len(report['files']) - 1, 'more file')}")
     return 0
 
 
@@ -983,9 +1311,23 @@ COMMANDS = {"verify": _CmdVerify, "demo": _CmdDemo, "simulate": _CmdSimulate,
             "compare-physics": _CmdComparePhysics, "campaign": _CmdCampaign}
 
 
+def _OneLineWarnings(command):
+    """A ``warnings.showwarning`` that prints each warning as one line,
+    ``mm-drake <command>: warning: ...`` (Python's own shows the file, line and source)."""
+    def Show(message, category, filename, lineno, file=None, line=None):
+        stream = file if file is not None else sys.stderr
+        try:
+            stream.write(f"mm-drake {command}: warning: {_OneLine(message)}\n")
+        except OSError:
+            pass
+    return Show
+
+
 def _Run(argv: Sequence[str] | None) -> int:
     args = BuildParser().parse_args(argv)
     command = args.command
+    shown = warnings.showwarning
+    warnings.showwarning = _OneLineWarnings(command)
     try:
         return COMMANDS[command](args)
     except (_CommandError, ValueError, OSError, RuntimeError) as err:
@@ -1000,6 +1342,8 @@ def _Run(argv: Sequence[str] | None) -> int:
     except KeyboardInterrupt:
         print(f"mm-drake {command}: interrupted", file=sys.stderr)
         return 130
+    finally:
+        warnings.showwarning = shown
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -247,6 +247,7 @@ def no_work(monkeypatch):
         raise AssertionError("the command started working before checking its outputs")
 
     monkeypatch.setattr(cli, "_SimulateScenario", Forbidden)
+    monkeypatch.setattr(cli, "_PreparedRun", Forbidden)
     monkeypatch.setattr(cli, "_RunChecks", Forbidden)
     monkeypatch.setattr("mm_drake.scenarios.paper_example.BuildPaperExample", Forbidden)
 
@@ -417,26 +418,36 @@ def _HelpDefaults(command):
 
 @pytest.mark.parametrize("command", ["simulate", "animate"])
 def test_help_states_the_defaults_the_command_uses(command, monkeypatch, tmp_path):
+    """The options stated "<the scenario's>" take the run's own values (the pioneer's: the
+    paper's Figure 2, animate at most 10 s of it); the others their stated defaults."""
+    from mm_drake.scenarios.paper_example import PAPER_EXAMPLE
+
     stated = _HelpDefaults(command)
     assert {"--duration", "--kp", "--kd", "--accuracy", "--integrator", "--max-evaluations",
-            "--out", "--robot", "--trajectory"} <= set(stated)
+            "--out", "--robot", "--trajectory", "--scenario", "--controller",
+            "--control-period", "--scene"} <= set(stated)
+    for option in ("--duration", "--kp", "--kd", "--accuracy", "--integrator", "--trajectory",
+                   "--scenario", "--controller", "--control-period", "--scene"):
+        assert stated[option].startswith("<"), (option, stated[option])
     used = {}
 
     def Capture(closed_loop, duration, **kwargs):
         used.update(kwargs, duration=duration, Kp=closed_loop.controller.Kp,
-                    Kd=closed_loop.controller.Kd, trajectory=closed_loop.trajectory)
+                    Kd=closed_loop.controller.Kd, trajectory=closed_loop.trajectory,
+                    controller=closed_loop.controller_kind)
         raise ValueError("captured")
 
     monkeypatch.setattr("mm_drake.systems.closed_loop.Simulate", Capture)
     monkeypatch.chdir(tmp_path)
     assert main([command]) == 2
-    assert used["duration"] == float(stated["--duration"])
-    assert used["accuracy"] == float(stated["--accuracy"])
-    assert used["integrator"] == stated["--integrator"]
+    paper = PAPER_EXAMPLE
+    assert used["duration"] == (paper.duration if command == "simulate" else 10.0)
+    assert used["accuracy"] == paper.accuracy and used["integrator"] == paper.integrator
     assert used["max_derivative_evaluations"] == int(stated["--max-evaluations"])
-    np.testing.assert_array_equal(used["Kp"], float(stated["--kp"]) * np.eye(3))
-    np.testing.assert_array_equal(used["Kd"], float(stated["--kd"]) * np.eye(3))
-    assert type(used["trajectory"]).__name__.lower() == stated["--trajectory"]
+    np.testing.assert_array_equal(used["Kp"], paper.Kp)
+    np.testing.assert_array_equal(used["Kd"], paper.Kd)
+    assert type(used["trajectory"]).__name__ == "Circle" and used["controller"] == "analytic"
+    assert stated["--robot"] == "pioneer"
     assert (tmp_path / stated["--out"]).is_dir()
 
 
@@ -463,8 +474,8 @@ def test_the_parser_records_the_options_given():
     assert parser.parse_args(["simulate"]).explicit == frozenset()
     args = parser.parse_args(["simulate", "--scenario", "s.toml", "--duration", "20", "--kp",
                               "4", "--preset", "pioneer", "--kp", "5", "--out", "o"])
-    assert args.explicit == {"duration", "kp", "robot"}
-    assert (args.duration, args.kp, args.kd, args.robot) == (20.0, 5.0, 4.0, "pioneer")
+    assert args.explicit == {"scenario", "duration", "kp", "robot"}
+    assert (args.duration, args.kp, args.kd, args.robot) == (20.0, 5.0, None, "pioneer")
     assert parser.parse_args(["animate", "--integrator", "x"]).explicit == {"integrator"}
     assert parser.parse_args(["simulate"]).explicit == frozenset()  # nothing left over
 
@@ -515,22 +526,20 @@ def test_simulate_scenario_refuses_robot_and_trajectory_even_at_their_defaults(t
                "--scenario" in err, err
 
 
-@pytest.mark.parametrize("module, name, p", [
-    ("mm_drake.scenarios.paper_example", "PAPER_EXAMPLE", 3),
-    ("mm_drake.scenarios.tiago_example", "TIAGO_EXAMPLE", 6),
+@pytest.mark.parametrize("robot, module, name", [
+    ("pioneer", "mm_drake.scenarios.paper_example", "PAPER_EXAMPLE"),
+    ("pioneer_cyton_5dof", "mm_drake.scenarios.paper_example", "PAPER_EXAMPLE"),
+    ("tiago", "mm_drake.scenarios.tiago_example", "TIAGO_EXAMPLE"),
 ])
-def test_the_cli_defaults_are_the_example_scenarios(module, name, p):
-    """The paper's scenario and TIAGo's share the command line's defaults."""
+def test_the_robots_own_runs_are_the_example_scenarios(robot, module, name):
+    """simulate --robot pioneer|tiago runs the example's own Scenario value."""
     import importlib
 
-    from mm_drake import cli
+    from mm_drake.scenarios.default import RobotScenario
 
     example = getattr(importlib.import_module(module), name)
-    assert cli.DEFAULT_DURATION == example.duration
-    assert cli.DEFAULT_ACCURACY == example.accuracy
-    assert cli.DEFAULT_INTEGRATOR == example.integrator
-    np.testing.assert_array_equal(cli.DEFAULT_KP * np.eye(p), example.Kp)
-    np.testing.assert_array_equal(cli.DEFAULT_KD * np.eye(p), example.Kd)
+    assert RobotScenario(robot) == example.AsScenario()
+    assert RobotScenario(robot, duration=3.0) == example.AsScenario(3.0)
 
 
 def test_version():
@@ -651,17 +660,24 @@ def test_verify_a_robot_file(tmp_path, capsys):
     assert any("MultibodyPlant" in c["name"] for c in out["checks"])
 
 
-def test_simulate_refuses_a_robot_file_without_a_scenario(tmp_path, capsys):
+def test_simulate_runs_a_robot_file_without_a_scenario_by_default(tmp_path, capsys):
+    """A robot file has no scenario of its own: it gets the default run (its task "position":
+    a move of 0.1 m along x and y from where it starts), which starts on its trajectory."""
     from cartbot import CartbotUrdf
 
     (tmp_path / "cartbot.urdf").write_text(CartbotUrdf())
     robot_file = tmp_path / "cartbot.toml"
     robot_file.write_text('urdf = "cartbot.urdf"\nbase = "differential_drive"\n'
                           'end_effector = "tool_link"\ntask = "position"\n')
-    assert main(["simulate", "--robot", str(robot_file), "--out", str(tmp_path / "o")]) == 2
-    err = capsys.readouterr().err
-    assert "a robot file has none" in err and "mm_drake.scenarios.scenario.Scenario" in err
-    assert err.count("\n") == 1
+    out = tmp_path / "o"
+    assert main(["simulate", "--robot", str(robot_file), "--duration", "2", "--no-progress",
+                 "--no-figures", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "the default run for a robot without a scenario of its own" in printed
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["coordinates"]["final_error"] == ["x_E", "y_E", "z_E"]
+    assert max(map(abs, summary["initial_error"])) < 1e-15
+    assert summary["duration"] == pytest.approx(2.0)
 
 
 def test_verify_tiago_with_its_closed_loop(capsys):
@@ -679,10 +695,8 @@ def test_verify_tiago_with_its_closed_loop(capsys):
     (["verify", "--robot", "missing.toml"], "robot file 'missing.toml' does not exist"),
     (["verify", "--robot", "tiago", "--convention", "modified"],
      "--convention is the DH convention of the pioneer's table"),
-    (["simulate", "--robot", "ridgeback_ur5", "--no-progress"],
-     "the preset 'ridgeback_ur5' has none"),
     (["animate", "--robot", "tiago", "--trajectory", "lemniscate"],
-     "--trajectory lemniscate is the pioneer's"),
+     "--trajectory lemniscate is the pioneer's figure-eight"),
 ])
 def test_bad_robot_arguments(argv, message, capsys):
     assert main(argv) == 2

@@ -13,7 +13,8 @@ def test_compare_physics_writes_its_figures_and_summary(tmp_path, capsys):
     assert main(["compare-physics", "--duration", "3", "--time-step", "0.01", "--limits",
                  "--animation", "--out", str(out)]) == 0
     printed = capsys.readouterr().out
-    assert "ideal model holds                yes" in printed
+    assert "ideal model holds (<= 1 % of the path)       yes" in printed
+    assert "wheels roll (slip <= 1 mm/s + artefact)      yes" in printed
     summary = json.loads((out / "summary.json").read_text())
     assert summary["ideal_model_holds"] is True
     assert summary["mu"] == 1.0 and summary["contact_parameters"]["time_step"] == 0.01
@@ -42,7 +43,6 @@ def test_compare_physics_runs_tiago_with_its_pose_task(tmp_path, capsys):
 
 @pytest.mark.parametrize("argv, message", [
     (["--mu", "-1"], "expected a friction coefficient"),
-    (["--robot", "ridgeback_ur5"], "invalid choice: 'ridgeback_ur5'"),
     (["--time-step", "0"], "expected a finite number > 0"),
     (["--speed", "x"], "expected a finite number >= 0"),
 ])
@@ -52,6 +52,18 @@ def test_compare_physics_bad_arguments(argv, message, capsys):
     assert info.value.code == 2
     err = capsys.readouterr().err
     assert message in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("robot", ["ridgeback_ur5", "pr2", "tiago_pro"])
+def test_compare_physics_refuses_a_robot_without_a_wheel_level_model(robot, tmp_path, capsys):
+    """Omnidirectional presets have no wheel-level model: one line that says which robots
+    have one."""
+    assert main(["compare-physics", "--robot", robot, "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"mm-drake compare-physics: error: the preset {robot!r} has no "
+                          "wheel-level model") and len(err.strip().splitlines()) == 1
+    assert "the presets pioneer and tiago, or a robot file with base = 'differential_drive'" \
+        in err
 
 
 def test_compare_physics_refuses_a_bad_out_before_any_work(tmp_path, capsys):

@@ -42,6 +42,7 @@ from mm_drake.contact.closed_loop import (
 )
 from mm_drake.contact.scenarios import ComparisonScenario
 from mm_drake.contact.twin import GRAVITY, ContactParameters
+from mm_drake.scenarios.paper_example import QpSummary
 from mm_drake.systems.closed_loop import BuildClosedLoop, Simulate, SimulationResult
 
 if TYPE_CHECKING:
@@ -236,33 +237,14 @@ class PhysicsComparison:
                                             / max(self.ideal.stats["wall_time"], 1e-12)),
             },
             "controller": self.ideal.stats.get("controller", "analytic"),
-            "qp": _QpSummary(self.ideal),
+            "qp": QpSummary(self.ideal),
             "contact_parameters": self.parameters.AsDict(),
-            "scenario": {"radius": self.scenario.trajectory.radius,
-                         "speed": self.scenario.trajectory.speed,
-                         "ramp_time": self.scenario.trajectory.ramp_time,
+            # The ramped circle's numbers (None for another trajectory, e.g. a scenario file's).
+            "scenario": {"trajectory": repr(self.scenario.trajectory),
+                         **{key: getattr(self.scenario.trajectory, key, None)
+                            for key in ("radius", "speed", "ramp_time")},
                          "Kp": self.scenario.Kp, "Kd": self.scenario.Kd},
         }
-
-
-def _QpSummary(result: SimulationResult) -> dict | None:
-    """For a QP run: the fraction of control steps each constraint group was active in, and
-    the fraction relaxed (None for the analytic law)."""
-    records = result.controller_records
-    names = result.names.get("constraints")
-    if records is None or names is None:
-        return None
-    active = records["active"]
-    groups = sorted({name.split(":")[0] for name in names})
-    return {
-        "steps": int(len(records["t"])),
-        "active_fraction": {g: float(np.mean(active[:, [i for i, n in enumerate(names)
-                                                        if n.startswith(g + ":")]].any(axis=1)))
-                            for g in groups},
-        "relaxed_fraction": float(np.mean(records["status"][:, 0] == 1)),
-        "failed_steps": int(np.sum(records["status"][:, 0] == 2)),
-        "solve_time_median": float(np.median(records["solve_time"])),
-    }
 
 
 def ComparePhysics(robot: Robot, scenario: ComparisonScenario,

@@ -49,6 +49,10 @@ Fields (``urdf``, ``base`` and ``end_effector`` are required; the others are opt
       arm = "package://example-robot-data/robots/panda_description/urdf/panda.urdf"
       parent_link = "mount_link"
       xyz = [0.0, 0.0, 0.0]
+- ``wheel_level`` (true or false): the wheel-level model of a differential drive with its
+  ``wheel_joints`` (``FromUrdf``'s ``wheel_level``: q gains the wheel angles);
+  :func:`LoadRobotFile`'s keyword of the same name replaces it (``mm-drake compare-physics``
+  runs every robot at the wheel level);
 - ``gravity_compensated_joints`` (array of strings): joints whose gravity torque a passive
   mechanism carries where the real robot has one (PR2's spring counterbalance of each arm's
   ``*_shoulder_lift_joint`` and ``*_upper_arm_roll_joint``): the effort limit of such a joint
@@ -69,6 +73,8 @@ import os
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+import numpy as np
+
 from mm_drake.files import AsNumber, DataFile, IsNumber, UnknownField, WrongField
 
 if TYPE_CHECKING:
@@ -77,9 +83,9 @@ if TYPE_CHECKING:
 
 __all__ = ["LoadRobotFile", "ROBOT_FILE_FIELDS"]
 
-_STRING, _NUMBER, _STRINGS, _NUMBER_TABLE, _STRING_TABLE = (
+_STRING, _NUMBER, _STRINGS, _NUMBER_TABLE, _STRING_TABLE, _BOOLEAN = (
     "a string", "a number", "an array of strings", "a table of joint name -> number",
-    "a table of package name -> folder")
+    "a table of package name -> folder", "true or false")
 _POSE = "a table with xyz (m) and rpy (rad), each an array of 3 numbers"
 _MOUNT = ("a table with arm and parent_link (strings), xyz and rpy (arrays of 3 numbers) and "
           "prefix (a string)")
@@ -105,6 +111,7 @@ ROBOT_FILE_FIELDS = {
     "end_effector_frame": _STRING,
     "mount": _MOUNT,
     "gravity_compensated_joints": _STRINGS,
+    "wheel_level": _BOOLEAN,
 }
 _REQUIRED = ("urdf", "base", "end_effector")
 
@@ -146,6 +153,8 @@ def _Checked(where, field, value):
                       required=("arm", "parent_link"))
     if expected == _STRING:
         ok = isinstance(value, str) and value != ""
+    elif expected == _BOOLEAN:
+        ok = isinstance(value, bool)
     elif expected == _NUMBER:
         ok = IsNumber(value)
     elif expected == _STRINGS:
@@ -183,9 +192,10 @@ def _Mounted(where, folder, mount, base, package_paths):
 
 
 def LoadRobotFile(path: str | os.PathLike[str], *,
-                  task: str | TaskPosture | None = None) -> UrdfRobot:
-    """The robot a TOML or YAML robot file describes (see the module docstring); ``task``, if
-    given, replaces the file's.
+                  task: str | TaskPosture | None = None,
+                  wheel_level: bool | None = None) -> UrdfRobot:
+    """The robot a TOML or YAML robot file describes (see the module docstring); ``task`` and
+    ``wheel_level``, if given, replace the file's.
 
     Raises:
         ValueError: naming the file and the field that is wrong (or the file that is missing).
@@ -206,6 +216,11 @@ def LoadRobotFile(path: str | os.PathLike[str], *,
               if k not in ("urdf", "package_paths", "gravity_compensated_joints", "mount")}
     if task is not None:
         kwargs["task"] = task
+    if wheel_level is not None:
+        if not isinstance(wheel_level, (bool, np.bool_)):
+            raise ValueError(f"LoadRobotFile: wheel_level must be True, False or None; got "
+                             f"{wheel_level!r}")
+        kwargs["wheel_level"] = bool(wheel_level)
     for key in ("wheel_joints", "point_mass_links"):
         if key in kwargs:
             kwargs[key] = tuple(kwargs[key])

@@ -62,7 +62,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Protocol
 
@@ -82,6 +82,8 @@ __all__ = [
     "PIONEER_3DX_TOP_SPEED",
     "PaperExampleConfig",
     "PaperExampleRun",
+    "QpSummary",
+    "TAIL_WINDOW",
     "BuildPaperExample",
     "ExampleConfig",
     "RunPaperExample",
@@ -140,6 +142,24 @@ class PaperExampleConfig:
             duration=self.duration if duration is None else duration,
             log_period=self.log_period, desired_input=self.desired_input)
 
+    def AsLemniscateScenario(self, duration: float | None = None) -> Scenario:
+        """The Figure 2 run's robot, gains and options on a figure-eight (the lemniscate of
+        Gerono, ``mm_drake.trajectories.Lemniscate``) of half-width ``radius`` about
+        ``center``, one lap in two periods, the yaw along the tangent: the robot starts at rest
+        with its arm at (0.25, −0.25) rad, its heading the path's at t = 0, and the end
+        effector 0.1 m behind and 0.05 m to the right of the path's start, (+0.1, −0.05) m in
+        W (``mm-drake simulate --trajectory lemniscate``)."""
+        from mm_drake.trajectories import Lemniscate
+
+        duration = self.duration if duration is None else duration
+        options = {"center": tuple(self.center), "a": self.radius,
+                   "period": 2.0 * self.period, "heading": "tangent"}
+        r0 = Lemniscate(**options, duration=duration).value(0.0)[:, 0]
+        q0 = np.array([0.0, 0.0, r0[2], 0.25, -0.25])
+        q0[:2] += r0[:2] - PioneerCyton5Dof().model.CalcPosture(q0)[:2] + (0.1, -0.05)
+        return replace(self.AsScenario(duration), trajectory={"kind": "lemniscate", **options},
+                       q0=tuple(q0.tolist()))
+
 
 #: The scenario as used for the figures and the benchmark.
 PAPER_EXAMPLE = PaperExampleConfig()
@@ -170,11 +190,43 @@ class PaperExampleRun:
     summary: dict = field(default_factory=dict)
 
 
+#: The window [s] at the end of a run over which ``Summarize`` takes the tail's peak error (the
+#: whole run if shorter).
+TAIL_WINDOW = 5.0
+
+
+def QpSummary(result: SimulationResult) -> dict | None:
+    """For a run of the QP controller (``result.controller_records`` with the constraints'
+    names): the control steps (``steps``), the fraction of them in which each constraint group
+    had an active row (``active_fraction``, group -> fraction), the fraction relaxed
+    (``relaxed_fraction``: some slack > 0) and the steps whose solve failed (``failed_steps``),
+    and the median solve time [s] (``solve_time_median``); None for any other controller."""
+    records = result.controller_records
+    names = result.names.get("constraints")
+    if records is None or names is None:
+        return None
+    active = records["active"]
+    groups = sorted({name.split(":")[0] for name in names})
+    return {
+        "steps": int(len(records["t"])),
+        "active_fraction": {g: float(np.mean(active[:, [i for i, n in enumerate(names)
+                                                        if n.startswith(g + ":")]].any(axis=1)))
+                            for g in groups},
+        "relaxed_fraction": float(np.mean(records["status"][:, 0] == 1)),
+        "failed_steps": int(np.sum(records["status"][:, 0] == 2)),
+        "solve_time_median": float(np.median(records["solve_time"])),
+    }
+
+
 def Summarize(result: SimulationResult, model: MobileManipulatorModel) -> dict:
-    """Numbers worth printing, JSON-ready: initial and final errors, peaks of τ, of the base's
-    speed and of λ, the minimum manipulability, the integrator's statistics, and under
-    ``"limits"`` the run's limit report (``LimitReport.AsDict``: the limits crossed, when first,
-    by how much at most, each with its unit; the support margins).
+    """Numbers worth printing, JSON-ready: initial and final errors, the peak error over the
+    run's tail (the last :data:`TAIL_WINDOW` s, or the whole run if shorter; ``tail_window``
+    says how long it was), peaks of τ, of the base's speed and of λ, the minimum
+    manipulability, the integrator's statistics, under ``"controller"`` which controller ran
+    (``kind``: ``"analytic"`` or ``"qp"``; ``control_period`` [s], None for the continuous
+    law; for the QP its :func:`QpSummary` under ``"qp"``), and under ``"limits"`` the run's
+    limit report (``LimitReport.AsDict``: the limits crossed, when first, by how much at most,
+    each with its unit; the support margins).
 
     Every number's SI unit is in the sibling ``"units"`` dict under the same key (a list, one
     unit per coordinate, for the vectors), and the vectors' coordinates are named in
@@ -186,7 +238,7 @@ def Summarize(result: SimulationResult, model: MobileManipulatorModel) -> dict:
             reference point, |(ẋ, ẏ)| with q̇ = S(q) η (|v| for a differential drive).
     """
     e = result.posture_error
-    settle_index = np.flatnonzero(result.times >= result.times[-1] - 5.0)
+    settle_index = np.flatnonzero(result.times >= result.times[-1] - TAIL_WINDOW)
     ix, iy, _ = model.base.pose_indices()
     base_speed = max(math.hypot(qdot[ix], qdot[iy]) for qdot in
                      (model.CalcQdot(q, eta) for q, eta in zip(result.q, result.eta)))
@@ -197,7 +249,8 @@ def Summarize(result: SimulationResult, model: MobileManipulatorModel) -> dict:
     summary = {
         "initial_error": e[0].tolist(),
         "final_error": e[-1].tolist(),
-        "max_abs_error_last_5_s": np.max(np.abs(e[settle_index]), axis=0).tolist(),
+        "max_abs_error_tail": np.max(np.abs(e[settle_index]), axis=0).tolist(),
+        "tail_window": float(result.times[-1] - result.times[settle_index[0]]),
         "max_abs_tau": np.max(np.abs(result.tau), axis=0).tolist(),
         "max_base_speed": float(base_speed),
         "max_abs_lambda": (np.max(np.abs(result.lambda_), axis=0).tolist()
@@ -208,13 +261,14 @@ def Summarize(result: SimulationResult, model: MobileManipulatorModel) -> dict:
                                         "real_time_factor")},
     }
     summary["coordinates"] = {
-        "initial_error": task, "final_error": task, "max_abs_error_last_5_s": task,
+        "initial_error": task, "final_error": task, "max_abs_error_tail": task,
         "max_abs_tau": [f"tau_{n}" for n in eta], "max_abs_lambda": lam,
     }
     error_units = list(units.get("posture_error", ()))
     summary["units"] = {
         "initial_error": error_units, "final_error": error_units,
-        "max_abs_error_last_5_s": error_units,
+        "max_abs_error_tail": error_units,
+        "tail_window": "s",
         "max_abs_tau": list(units.get("tau", ())),
         "max_base_speed": "m/s",
         "max_abs_lambda": list(units.get("lambda", ())),
@@ -225,6 +279,11 @@ def Summarize(result: SimulationResult, model: MobileManipulatorModel) -> dict:
         "wall_time": "s",
         "real_time_factor": "simulated s per wall-clock s",
     }
+    summary["controller"] = {"kind": result.stats.get("controller", "analytic"),
+                             "control_period": result.stats.get("control_period"),
+                             "qp": QpSummary(result)}
+    summary["units"]["controller"] = ("s for control_period and qp.solve_time_median; "
+                                      "fractions of the control steps for qp's *_fraction")
     if result.limits is not None:
         # The run against the robot's limits (mm_drake.robots.limits.LimitReport), units inside.
         summary["limits"] = result.limits.AsDict()

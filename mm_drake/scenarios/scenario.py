@@ -29,9 +29,24 @@ A TOML scenario file (every field optional; the defaults are the class's)::
 Trajectories are named by ``kind`` (``"circle"``, ``"lemniscate"``, ``"point_to_point"``,
 ``"waypoints"``, ``"constant"``, and for the task ``"pose_so3"`` ``"pose_circle"`` and
 ``"pose_point_to_point"``, rotations as nested tuples of rows) with the keyword arguments of the
-class in :mod:`mm_drake.trajectories`; the scenario's duration is passed on unless given. With
-``relative = true`` (point_to_point, waypoints and constant only), the postures it gives
-(``r0``/``r1``, ``points``, ``r``) are offsets from the robot's posture r(q0) at the start.
+class in :mod:`mm_drake.trajectories`; the scenario's duration is passed on unless given.
+
+``relative = true`` places the trajectory at the robot's start: its postures are offsets from
+where q0 puts the end effector (q0 itself, also when ``initial_task_error`` is given):
+
+- ``point_to_point``, ``waypoints``, ``constant``: the postures (``r0``/``r1``, ``points``,
+  ``r``) are offsets added to the posture r(q0), coordinate by coordinate (m, rad); for a task
+  with rotation rows (``"pose_so3"``) a ``constant``'s rotation entries are a rotation vector
+  composed in E's frame, as below, not added to Log(R_WE);
+- ``pose_point_to_point``: ``X0`` and ``X1`` are offset poses ``(Δp, R_Δ)`` (a position [m]
+  and a rotation, nested rows), each standing for the pose ``(p_WE(q0) + Δp, R_WE(q0) R_Δ)``:
+  Δp in the world frame W, R_Δ in the end effector's frame E at q0; ``X0`` may be left out
+  (default: no offset, the move starts at X_WE(q0));
+- ``pose_circle``: ``center`` is an offset [m] in W from p_WE(q0) (default
+  ``−radius (cos phase, sin phase, 0)``: the circle passes through p_WE(q0) at t0), and
+  ``orientation`` is R_Δ in E's frame (default the identity): the circle's R_0 is chosen so
+  that R_d(t0) = R_WE(q0) R_Δ, i.e. R_0 = Rz(phase + π/2)ᵀ R_WE(q0) R_Δ (the nod is 0 at t0).
+  With both defaults the desired pose starts exactly at X_WE(q0).
 
 Where the run starts: ``q0`` (None: q = 0) and ``eta0`` (None: at rest). With
 ``initial_task_error`` r̃₀ (p numbers, m and rad), q0 is only the seed of a Gauss-Newton search
@@ -75,7 +90,9 @@ from mm_drake.files import (
     WriteDataFile,
     WrongField,
 )
-from mm_drake.validation import FiniteVector, NonNegative, Positive
+from mm_drake.kinematics.scalar import FLOAT
+from mm_drake.kinematics.so3 import ExpSO3, LogSO3
+from mm_drake.validation import FiniteVector, NonNegative, Positive, RealNumber
 
 if TYPE_CHECKING:
     from mm_drake.control.qp import QpOptions
@@ -85,8 +102,8 @@ if TYPE_CHECKING:
     from mm_drake.systems.closed_loop import ClosedLoop, SimulationResult
     from mm_drake.trajectories import DesiredTrajectory
 
-__all__ = ["CONTROLLER_OPTIONS", "DEFAULT_NATURAL_FREQUENCY", "LoadScenario", "SCENARIO_FIELDS",
-           "Scenario", "ScenarioFromDict", "TRAJECTORY_KINDS"]
+__all__ = ["CONTROLLER_OPTIONS", "DEFAULT_NATURAL_FREQUENCY", "LoadScenario", "RELATIVE_KINDS",
+           "SCENARIO_FIELDS", "Scenario", "ScenarioFromDict", "TRAJECTORY_KINDS"]
 
 #: Trajectory kinds a scenario may name, and their classes.
 TRAJECTORY_KINDS = {
@@ -102,6 +119,11 @@ TRAJECTORY_KINDS = {
 _DURATION_KINDS = ("circle", "lemniscate", "constant", "pose_circle")
 #: The keys of each kind's postures that ``relative = true`` shifts by r(q0).
 _RELATIVE_KEYS = {"point_to_point": ("r0", "r1"), "waypoints": ("points",), "constant": ("r",)}
+#: The pose kinds' keys that ``relative = true`` reads as offsets from X_WE(q0).
+_RELATIVE_POSE_KEYS = {"pose_point_to_point": ("X0", "X1"),
+                       "pose_circle": ("center", "orientation")}
+#: The kinds a trajectory may be ``relative`` for.
+RELATIVE_KINDS = (*_RELATIVE_KEYS, *_RELATIVE_POSE_KEYS)
 
 #: Options a scenario's ``controller_options`` may hold (``TaskSpaceController``'s other
 #: keywords are the scenario's own fields).
@@ -266,9 +288,13 @@ class Scenario:
             raise ValueError(
                 f"Scenario: trajectory must be a dict whose 'kind' is one of "
                 f"{sorted(TRAJECTORY_KINDS)}; got {self.trajectory!r}")
-        if self.trajectory.get("relative", False) and kind not in _RELATIVE_KEYS:
+        relative = self.trajectory.get("relative", False)
+        if not isinstance(relative, (bool, np.bool_)):
+            raise ValueError(f"Scenario: trajectory 'relative' must be true or false; got "
+                             f"{relative!r}")
+        if relative and kind not in RELATIVE_KINDS:
             raise ValueError(f"Scenario: trajectory 'relative' applies to the kinds "
-                             f"{sorted(_RELATIVE_KEYS)}; got kind {kind!r}")
+                             f"{sorted(RELATIVE_KINDS)}; got kind {kind!r}")
 
     def AsDict(self) -> dict:
         """The fields as plain data."""
@@ -328,22 +354,31 @@ class Scenario:
             if model is None:
                 raise ValueError("Scenario: a relative trajectory needs the robot's model "
                                  "(MakeTrajectory(model)) to find r(q0)")
-            r_start = model.CalcPosture(self._SeedQ(model))
-            for key in _RELATIVE_KEYS[kind]:
-                if key not in options:
-                    continue
-                try:
-                    offsets = np.array(options[key], dtype=float)
-                    options[key] = offsets + r_start
-                except (TypeError, ValueError):
-                    raise ValueError(
-                        f"Scenario: trajectory {key!r} must be offsets of the robot's "
-                        f"{len(r_start)} task coordinates {list(model.task_coordinate_names())}"
-                        f"; got {options[key]!r}") from None
+            if kind in _RELATIVE_POSE_KEYS or (kind == "constant" and model.task.rotation_rows):
+                options = _RelativePoseOptions(kind, options, model, self._SeedQ(model))
+            else:
+                options = self._RelativeOptions(kind, options, model)
         try:
             return TRAJECTORY_KINDS[kind](**options)
         except TypeError as err:
             raise ValueError(f"Scenario: trajectory {self.trajectory!r}: {err}") from None
+
+    def _RelativeOptions(self, kind: str, options: dict,
+                         model: MobileManipulatorModel) -> dict:
+        """The options of a relative planar-style kind: its postures shifted by r(q0)."""
+        r_start = model.CalcPosture(self._SeedQ(model))
+        for key in _RELATIVE_KEYS[kind]:
+            if key not in options:
+                continue
+            try:
+                offsets = np.array(options[key], dtype=float)
+                options[key] = offsets + r_start
+            except (TypeError, ValueError):
+                raise ValueError(
+                    f"Scenario: trajectory {key!r} must be offsets of the robot's "
+                    f"{len(r_start)} task coordinates {list(model.task_coordinate_names())}"
+                    f"; got {options[key]!r}") from None
+        return options
 
     def _SeedQ(self, model: MobileManipulatorModel) -> np.ndarray:
         n = model.num_positions()
@@ -441,6 +476,79 @@ class Scenario:
                      self.initial_task_error is not None else "starting from its q0")
             raise LimitError(f"Scenario, {where}: {err}; the scenario's field 'limits' is "
                              f"{simulate_options['limits']!r}", problems=err.problems) from None
+
+
+def _OffsetRotation(kind: str, key: str, value) -> np.ndarray:
+    """R_Δ of a relative pose trajectory's ``key`` (3 × 3 rows; see the module docstring)."""
+    return _trajectories.RotationArgument(f"Scenario: relative {kind}", key, value)
+
+
+def _OffsetPose(kind: str, key: str, value) -> tuple[np.ndarray, np.ndarray]:
+    """(Δp, R_Δ) of a relative pose trajectory's ``key``: a pair (position offset, rotation)."""
+    try:
+        position, rotation = value
+    except (TypeError, ValueError):
+        position = rotation = None
+    if position is None:
+        raise ValueError(f"Scenario: relative {kind}: {key} must be an offset pose, a pair "
+                         f"(position offset [m] in W, rotation in E's frame as 3 rows); got "
+                         f"{value!r}")
+    offset = FiniteVector(f"{key}'s position offset (m)", position, 3,
+                          owner=f"Scenario: relative {kind}")
+    return offset, _OffsetRotation(kind, f"{key}'s rotation", rotation)
+
+
+def _RelativePoseOptions(kind: str, options: dict, model: MobileManipulatorModel,
+                         q0: np.ndarray) -> dict:
+    """A relative pose trajectory's options in absolute terms, from X_WE(q0) (module
+    docstring): offsets Δp in W added to p_WE(q0), rotations R_Δ composed in E's frame."""
+    X_WE = model.CalcEndEffectorPose(q0)
+    p_WE, R_WE = X_WE.translation(), X_WE.rotation().matrix()
+    if kind == "pose_point_to_point":
+        for key in ("X0", "X1"):
+            if key == "X0" and key not in options:
+                options[key] = (p_WE.copy(), R_WE.copy())
+                continue
+            if key not in options:
+                continue  # PosePointToPoint names what is missing
+            offset, R_offset = _OffsetPose(kind, key, options[key])
+            options[key] = (p_WE + offset, R_WE @ R_offset)
+        return options
+    if kind == "pose_circle":
+        radius = Positive("radius", options.get("radius"), "m", owner="Scenario: pose_circle")
+        phase = RealNumber("phase", options.get("phase", 0.0), "rad",
+                           owner="Scenario: pose_circle")
+        center = options.get("center")
+        offset = (np.array([-radius * math.cos(phase), -radius * math.sin(phase), 0.0])
+                  if center is None else
+                  FiniteVector("center offset (m)", center, 3, owner="Scenario: relative "
+                               "pose_circle"))
+        options["center"] = p_WE + offset
+        R_offset = (np.eye(3) if options.get("orientation") is None else
+                    _OffsetRotation(kind, "orientation", options["orientation"]))
+        psi0 = phase + 0.5 * math.pi
+        c, s = math.cos(psi0), math.sin(psi0)
+        Rz0 = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        options["orientation"] = Rz0.T @ R_WE @ R_offset
+        return options
+    # A constant pose (task "pose_so3"): r = (p, Log R) with the same rules.
+    r = options.get("r")
+    p = model.num_task_coordinates()
+    rows = model.task.rotation_rows
+    try:
+        offsets = FiniteVector("r", r, p, model.task_coordinate_names(),
+                               owner="Scenario: relative constant")
+    except ValueError as err:
+        raise ValueError(f"{err} (offsets of the start posture: a position offset [m] in W "
+                         f"and a rotation vector [rad] in E's frame)") from None
+    position_rows = [i for i in range(p) if i not in rows]
+    R_offset = np.array(ExpSO3([float(offsets[i]) for i in rows], FLOAT)).reshape(3, 3)
+    R_d = R_WE @ R_offset
+    value = model.CalcPosture(q0).copy()
+    value[position_rows] += offsets[position_rows]
+    value[list(rows)] = LogSO3([float(v) for v in R_d.reshape(9)], FLOAT)
+    options["r"] = value
+    return options
 
 
 # ---- scenario files --------------------------------------------------------------------------
