@@ -281,3 +281,22 @@ def test_drake_solvers_agree_with_daqp(robot, solver):
         assert a.status == b.status == "solved"
         scale = np.max(np.abs(a.tau))
         assert np.max(np.abs(a.tau - b.tau)) <= 1e-3 * scale, (a.tau, b.tau)
+
+
+@pytest.mark.parametrize("which", ["pioneer", "tiago"])
+def test_the_generated_problem_is_the_generic_one(which, robot, tiago):
+    """The QP's step data, generated (and compiled where a compiler is found), against
+    control.qp_terms.QpProblem run on floats: the same bits."""
+    from mm_drake.control.qp_terms import QpProblem
+    from mm_drake.kinematics.scalar import FLOAT
+
+    robot = robot if which == "pioneer" else tiago
+    system = QpTaskSpaceController(robot, 4.0, 4.0, null_space="damping")
+    qp = system.qp
+    dynamics = robot.MakeDynamics()
+    ws = dynamics.CreateWorkspace()
+    for q, eta, r_d, rdot_d, rddot_d in _RandomStates(robot, 3, 11):
+        args = [v.tolist() for v in (q, eta, r_d, rdot_d, rddot_d)]
+        generated = qp.ProblemFunction()(ws, *args, qp.parameters)
+        generic = QpProblem(qp.law, dynamics, qp.layout, ws, *args, qp.parameters, FLOAT)
+        assert np.array_equal(np.array(generated), np.array(generic, dtype=float))

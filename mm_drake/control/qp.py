@@ -76,7 +76,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from mm_drake.control.qp_solvers import QP_SOLVERS, MakeQpSolver
-from mm_drake.control.qp_terms import QpStepTermsFunction
+from mm_drake.control.qp_terms import QpLayout, QpProblemFunction
 from mm_drake.validation import NonNegative, Positive
 
 if TYPE_CHECKING:
@@ -356,7 +356,6 @@ class TaskSpaceQp:
         from mm_drake.robots.limits import CompensatedActuators
 
         self._compensated = np.array(CompensatedActuators(robot), dtype=int)
-        self._terms = QpStepTermsFunction(law, dynamics, holding=len(self._compensated) > 0)
         self._limits = actuator_limits
         if (options.friction is not None and options.friction.normal_load is None
                 and normal_loads is None):
@@ -463,6 +462,32 @@ class TaskSpaceQp:
         f[m:] = penalties
         # What every workspace starts from (the constant entries of the problem).
         self._template = (A, H, f)
+        # The step's data, generated (mm_drake.control.qp_terms.QpProblem), and its run-time
+        # numbers.
+        self._layout = QpLayout(m, n, p, model.num_constraints(),
+                                effort_index=self._effort_index, compensated=self._compensated,
+                                speed_index=self._speed_index, joint_index=self._joint_index,
+                                friction=bool(self._friction_rows), distances=bool(self._slots))
+        self._problem = QpProblemFunction(law, dynamics, self._layout)
+        jl, ju = self._lower[self._joint_index], self._upper[self._joint_index]
+        margin = options.joint_limit_margin
+        omega = options.joint_barrier_frequency
+        self._params = self._layout.Params(
+            posture_weight=options.posture_weight, task_weight=self._task_weight,
+            effort=self._effort[self._effort_index],
+            speed=self._speed[self._speed_index] * (1.0 - options.speed_margin),
+            speed_horizon=max(options.speed_horizon, options.period), k1=2.0 * omega,
+            k2=omega * omega, lower=np.where(np.isfinite(jl), jl + margin, -1e30),
+            upper=np.where(np.isfinite(ju), ju - margin, 1e30))
+        self._rows_effort = np.arange(self._row_effort, self._row_effort + ne)
+        # Each constraint's rows, in the order of constraint_names.
+        pairs = np.concatenate([self._row_speed + 2 * np.arange(nv),
+                                self._row_joint + 2 * np.arange(nj)])
+        singles = np.arange(self._row_friction, self._row_friction + nf + nd)
+        self._first_row = np.concatenate([self._rows_effort, pairs, singles]).astype(int)
+        self._second_row = np.concatenate([self._rows_effort, pairs + 1, singles]).astype(int)
+        self._rows_speed = self._row_speed + 2 * np.arange(nv)
+        self._rows_joint = self._row_joint + 2 * np.arange(nj)
         plant = robot.MakeMultibodyDynamics().plant
         self._mass = float(plant.CalcTotalMass(plant.CreateDefaultContext()))
 
@@ -471,11 +496,26 @@ class TaskSpaceQp:
         evaluation context (the controller keeps one in each Context, a cache entry)."""
         A, H, f = self._template
         rows = A.shape[0]
-        return QpWorkspace(A.copy(), np.full(rows, -np.inf), np.full(rows, np.inf), H.copy(),
-                           f.copy(), MakeQpSolver(self.options.solver, self._nx, rows,
-                                                  np.zeros(rows, dtype=bool)),
+        solver = MakeQpSolver(self.options.solver, self._nx, rows, np.zeros(rows, dtype=bool))
+        solver.lb[:], solver.ub[:] = self._lb, self._ub
+        return QpWorkspace(A.copy(), solver.bl, solver.bu, H.copy(), f.copy(), solver,
                            self.CreateWorkspace,
                            None if self._distance_query is None else self._distance_query())
+
+    @property
+    def layout(self) -> QpLayout:
+        """What the step's generated data holds (``mm_drake.control.qp_terms.QpLayout``)."""
+        return self._layout
+
+    @property
+    def parameters(self) -> list[float]:
+        """The run-time numbers the generated data takes (``QpLayout.Params``)."""
+        return list(self._params)
+
+    def ProblemFunction(self) -> Callable[..., tuple]:
+        """The float function generated from ``mm_drake.control.qp_terms.QpProblem`` for this
+        QP: ``f(workspace, q, eta, r_d, rdot_d, rddot_d, parameters)`` -> the flat data."""
+        return self._problem
 
     @property
     def num_variables(self) -> int:
@@ -521,59 +561,38 @@ class TaskSpaceQp:
         the controller system checks its inputs). ``qp_workspace``: from
         :meth:`CreateWorkspace`; ``workspace``: the dynamics' (a ``MultibodyWorkspace``)."""
         m = self._m
-        terms = self._terms(workspace, q, eta, r_d, rdot_d, rddot_d)
-        (tau_law, a_law, e, ed, w, T, t0, B, _, L, l0, S, qdot, Sd_eta) = terms[:14]
-        tau_law, a_law = np.array(tau_law), np.array(a_law)
-        T, t0 = np.array(T), np.array(t0)
+        data = np.array(self._problem(workspace, q, eta, r_d, rdot_d, rddot_d, self._params))
+        sl = self._layout.slices
+        tau_law, a_law = data[sl["tau_law"]], data[sl["a_law"]]
+        T, t0 = data[sl["T"]].reshape(m, m), data[sl["t0"]]
         ws = qp_workspace
         A, bl, bu, H, f = ws.A, ws.bl, ws.bu, ws.H, ws.f
         # Cost: w_t ‖B (η̇ − a_law)‖²_W + w_n ‖η̇ − a_law‖².
-        B = np.array(B)
-        Hee = B.T @ (B * self._task_weight[:, None])
-        Hee[np.diag_indices(m)] += self.options.posture_weight
-        H[:m, :m] = Hee
-        f[:m] = -Hee @ a_law
-        # Efforts: −effort ≤ T η̇ + t0 ≤ effort.
-        if len(self._effort_index):
-            j = self._effort_index
-            r = slice(self._row_effort, self._row_effort + len(j))
-            A[r, :m] = T[j]
-            offset = t0[j]
-            if len(self._compensated):
-                passive = np.zeros(m)
-                passive[self._compensated] = np.asarray(terms[14])[self._compensated]
-                offset = offset - passive[j]
-            bl[r] = -self._effort[j] - offset
-            bu[r] = self._effort[j] - offset
+        H[:m, :m] = data[sl["H"]].reshape(m, m)
+        f[:m] = data[sl["f"]]
+        # Efforts: the motor's share of τ = T η̇ + t0 within ±effort.
+        r = self._rows_effort
+        A[r, :m] = T[self._effort_index]
+        bl[r], bu[r] = data[sl["effort_lo"]], data[sl["effort_hi"]]
         # Speeds: (−v − η)/T_v ≤ η̇ ≤ (v − η)/T_v.
-        if len(self._speed_index):
-            horizon = max(self.options.speed_horizon, self.options.period)
-            j = self._speed_index
-            r = self._row_speed + 2 * np.arange(len(j))
-            eta_j = np.asarray(eta)[j]
-            speed = self._speed[j] * (1.0 - self.options.speed_margin)
-            bl[r] = (-speed - eta_j) / horizon
-            bu[r + 1] = (speed - eta_j) / horizon
+        r = self._rows_speed
+        bl[r], bu[r + 1] = data[sl["speed_lo"]], data[sl["speed_hi"]]
         # Joint limits: q̈ + k₁ q̇ + k₂ (q − lower) ≥ 0 and its mirror, q̈ = S η̇ + Ṡη.
-        if len(self._joint_index):
-            i = self._joint_index
-            omega = self.options.joint_barrier_frequency
-            k1, k2 = 2.0 * omega, omega * omega
-            margin = self.options.joint_limit_margin
-            q_i, qd_i, sde_i = np.asarray(q)[i], np.asarray(qdot)[i], np.asarray(Sd_eta)[i]
-            S_i = np.array(S)[i]
-            r = self._row_joint + 2 * np.arange(len(i))
-            A[r, :m] = S_i
-            A[r + 1, :m] = S_i
-            bl[r] = -sde_i - k1 * qd_i - k2 * (q_i - (self._lower[i] + margin))
-            bu[r + 1] = -sde_i - k1 * qd_i + k2 * ((self._upper[i] - margin) - q_i)
+        r = self._rows_joint
+        rows = data[sl["joint_rows"]].reshape(-1, m)
+        A[r, :m] = rows
+        A[r + 1, :m] = rows
+        bl[r], bu[r + 1] = data[sl["joint_lo"]], data[sl["joint_hi"]]
         if self._friction_rows:
-            self._FrictionRows(ws, workspace, q, np.array(L), np.array(l0), T, t0)
+            self._FrictionRows(ws, workspace, q, data[sl["L"]].reshape(-1, m), data[sl["l0"]],
+                               T, t0)
         names, distances = (), np.zeros(0)
         if self._slots:
-            names, distances = self._DistanceRows(ws, q, qdot, Sd_eta, S)
-        solution = ws.solver.Solve(H, f, A, self._lb, self._ub, bl, bu)
-        p_err, p_rate = np.array(e), np.array(ed)
+            names, distances = self._DistanceRows(ws, q, data[sl["qdot"]],
+                                                  data[sl["Sdot_eta"]],
+                                                  data[sl["S"]].reshape(-1, m))
+        solution = ws.solver.Solve(H, f, A)
+        p_err, p_rate, w = data[sl["e"]], data[sl["edot"]], data[sl["w"]][0]
         count = len(self.constraint_names)
         if solution.x is None:
             # The law's command scaled into the effort limits (τ(0) = t0 holds the current
@@ -590,19 +609,10 @@ class TaskSpaceQp:
         etadot = x[:m].copy()
         tau = T @ etadot + t0
         slack = np.zeros(count)
-        ne = len(self._effort_index)
-        slack[ne:] = x[m:]
+        slack[len(self._effort_index):] = x[m:]
         rows_active = solution.active_rows
-        active = np.zeros(count, dtype=bool)
-        active[:ne] = rows_active[:ne]
-        offset = ne
-        for start, size in ((self._row_speed, len(self._speed_index)),
-                            (self._row_joint, len(self._joint_index))):
-            pair = rows_active[start:start + 2 * size].reshape(size, 2)
-            active[offset:offset + size] = pair.any(axis=1)
-            offset += size
-        tail = len(self._friction_rows) + self._slots
-        active[offset:offset + tail] = rows_active[self._row_friction:self._row_friction + tail]
+        # A constraint is active when either of its rows is (speeds and joints have two).
+        active = rows_active[self._first_row] | rows_active[self._second_row]
         relaxed = slack > 1e-9
         status = "relaxed" if relaxed.any() else "solved"
         return QpStep(tau, etadot, tau_law, a_law, status, active | relaxed, slack,
@@ -672,8 +682,8 @@ class TaskSpaceQp:
 @dataclass
 class QpWorkspace:
     """The per-context scratch of a :class:`TaskSpaceQp`: the problem's arrays (A, the row
-    bounds bl and bu, H, f), the solver with its warm start and the distance query (its own
-    plant context)."""
+    bounds bl and bu — views of the solver's —, H, f), the solver with its warm start and the
+    distance query (its own plant context)."""
 
     A: np.ndarray
     bl: np.ndarray

@@ -5,7 +5,9 @@ The problem, with x the decision variables (n_x), bounds on x and rows of A:
     minimize ½ xᵀ H x + fᵀ x   subject to   lb ≤ x ≤ ub,   bl ≤ A x ≤ bu
 
 (a row with bl = bu is an equality). Every solver here is built once for the problem's shape
-and solves a new instance per call, warm-started from the previous one:
+and solves a new instance per call, warm-started from the previous one. The bounds live in the
+solver (``lb``, ``ub``, ``bl``, ``bu``: arrays the caller writes in place, as DAQP reads them,
+so that nothing is copied per solve); ``Solve(H, f, A)`` solves with them:
 
 - ``"daqp"`` (the default): DAQP, a dual active-set solver for small dense QPs (PyPI ``daqp``),
   through its reusable workspace (``daqp.Model``: no allocation per solve; the working set of
@@ -51,7 +53,20 @@ class QpSolution:
     solve_time: float
 
 
-class _Daqp:
+class _Bounds:
+    """The bounds of x (``lb``, ``ub``: the first n_x entries) and of A's rows (``bl``, ``bu``)
+    as views into one lower and one upper array, DAQP's layout."""
+
+    def __init__(self, num_variables: int, num_rows: int) -> None:
+        n = num_variables
+        self._n = n
+        self.lower = np.full(n + num_rows, -np.inf)
+        self.upper = np.full(n + num_rows, np.inf)
+        self.lb, self.bl = self.lower[:n], self.lower[n:]
+        self.ub, self.bu = self.upper[:n], self.upper[n:]
+
+
+class _Daqp(_Bounds):
     """DAQP through its reusable workspace."""
 
     name = "daqp"
@@ -59,43 +74,39 @@ class _Daqp:
     def __init__(self, num_variables: int, num_rows: int, equality_rows: np.ndarray) -> None:
         import daqp
 
+        super().__init__(num_variables, num_rows)
         self._daqp = daqp
-        self._n = num_variables
         self._model = None
         self._sense = np.zeros(num_variables + num_rows, dtype=np.int32)
         self._sense[num_variables + np.flatnonzero(equality_rows)] = 5  # equalities
-        self._lower = np.empty(num_variables + num_rows)
-        self._upper = np.empty(num_variables + num_rows)
 
-    def Solve(self, H, f, A, lb, ub, bl, bu) -> QpSolution:
+    def Solve(self, H: np.ndarray, f: np.ndarray, A: np.ndarray) -> QpSolution:
         n = self._n
-        self._lower[:n], self._lower[n:] = lb, bl
-        self._upper[:n], self._upper[n:] = ub, bu
         start = time.perf_counter()
         if self._model is None:
             self._model = self._daqp.Model()
-            self._model.setup(H, f, A, self._upper, self._lower, self._sense)
+            self._model.setup(H, f, A, self.upper, self.lower, self._sense)
         else:
-            self._model.update(H=H, f=f, A=A, bupper=self._upper, blower=self._lower)
+            self._model.update(H=H, f=f, A=A, bupper=self.upper, blower=self.lower)
         x, _, exitflag, info = self._model.solve()
         elapsed = time.perf_counter() - start
-        lam = np.asarray(info["lam"], dtype=float)
-        if exitflag != 1 or not np.all(np.isfinite(x)):
+        if exitflag != 1 or not np.isfinite(x).all():
             self._model = None  # start afresh next time
-            return QpSolution(None, np.zeros(n, bool), np.zeros(len(bl), bool),
+            return QpSolution(None, np.zeros(n, bool), np.zeros(len(self.bl), bool),
                               f"daqp exit flag {exitflag}", int(info["iterations"]), elapsed)
-        active = lam != 0.0
-        return QpSolution(np.array(x, dtype=float), active[:n], active[n:], "solved",
-                          int(info["iterations"]), elapsed)
+        active = info["lam"] != 0.0
+        return QpSolution(x, active[:n], active[n:], "solved", int(info["iterations"]),
+                          elapsed)
 
 
-class _MathematicalProgram:
+class _MathematicalProgram(_Bounds):
     """OSQP or Clarabel through Drake's MathematicalProgram, built once and updated."""
 
     def __init__(self, name: str, num_variables: int, num_rows: int,
                  equality_rows: np.ndarray) -> None:
         from pydrake.solvers import ClarabelSolver, MathematicalProgram, OsqpSolver
 
+        super().__init__(num_variables, num_rows)
         self.name = name
         self._solver = OsqpSolver() if name == "osqp" else ClarabelSolver()
         if not self._solver.available():
@@ -111,7 +122,8 @@ class _MathematicalProgram:
         self._guess = np.zeros(n)
         self._n = n
 
-    def Solve(self, H, f, A, lb, ub, bl, bu) -> QpSolution:
+    def Solve(self, H: np.ndarray, f: np.ndarray, A: np.ndarray) -> QpSolution:
+        lb, ub, bl, bu = self.lb, self.ub, self.bl, self.bu
         start = time.perf_counter()
         self._cost.evaluator().UpdateCoefficients(H, f, 0.0, is_convex=True)
         self._bounds.evaluator().UpdateLowerBound(lb)

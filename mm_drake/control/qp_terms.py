@@ -45,7 +45,8 @@ if TYPE_CHECKING:
     from mm_drake.dynamics.multibody import MultibodyWorkspace
     from mm_drake.kinematics.scalar import Scalar, ScalarKind
 
-__all__ = ["QP_TERMS", "QpStepTerms", "QpStepTermsFunction"]
+__all__ = ["QP_TERMS", "QpLayout", "QpProblem", "QpProblemFunction", "QpStepTerms",
+           "QpStepTermsFunction"]
 
 #: The outputs of :func:`QpStepTerms`, in order.
 QP_TERMS = ("tau_law", "a_law", "e", "edot", "w", "T", "t0", "B", "Bdot_eta", "L", "l0", "S",
@@ -80,12 +81,11 @@ def QpStepTerms(law: TaskSpaceLaw, dynamics: ReducedDynamics, workspace: Multibo
     - ``S`` (n × m), ``qdot`` (n) = S η and ``Sdot_eta`` (n) = Ṡη;
     - with ``holding``, also ``tau_hold`` (m): the effort that holds q at rest against gravity
       (eq. 9 at η = 0, η̇ = 0), what a passive counterbalance carries for its joints."""
-    from mm_drake.systems.controller import TaskSpaceControl
+    from mm_drake.systems.controller import LawAcceleration
 
     model = dynamics.model
     multibody = dynamics.multibody_dynamics
-    tau_law, e, ed, w, _, a_law, _ = TaskSpaceControl(law, dynamics, workspace, q, eta, r_d,
-                                                      rdot_d, rddot_d, kind)
+    a_law, e, ed, w, _ = LawAcceleration(law, q, eta, r_d, rdot_d, rddot_d, kind)
     S, Sd_eta = model.SAndSdotEta(q, eta, kind)
     qdot = MatVec(S, eta)
     D, b = multibody.MassMatrixAndInverseDynamics(workspace, list(q) + qdot, Sd_eta)
@@ -101,6 +101,9 @@ def QpStepTerms(law: TaskSpaceLaw, dynamics: ReducedDynamics, workspace: Multibo
     solved = _SolveInputMatrix(StE, dynamics.E.mode == "S", M_cols + [m_vec], what)
     T = Transpose(solved[:-1])
     t0 = solved[-1]
+    # Eq. 9 at a_law, τ = (Sᵀ E)⁻¹ (M a + m): from the same M and m as the QP's τ (no second
+    # inverse-dynamics call; equal to InverseDynamicsTorque's to round-off, tested).
+    tau_law = [Dot(row, a_law) + c for row, c in zip(T, t0)]
     _, B, Bde = model.TaskTerms(q, eta, kind)
     k = model.num_constraints()
     L, l0 = [], []
@@ -148,4 +151,147 @@ def QpStepTermsFunction(law: TaskSpaceLaw, dynamics: ReducedDynamics,
 
     key = ("qp_terms", law.Key(), dynamics.E.key, dynamics.multibody_dynamics.generated_code_key,
            holding)
+    return Cached(model, key, Build)
+
+
+class QpLayout:
+    """What :func:`QpProblem` assembles for one QP (fixed at the QP's construction): the
+    actuators with an effort limit, those a counterbalance carries, those with a speed limit,
+    the coordinates with joint limits, whether the friction rows and the distance rows need
+    their data. :meth:`Params` packs the run-time numbers (weights, limits, barrier gains) into
+    the parameter vector the generated function takes, so that these are not folded into it.
+
+    The flat output: ``(name, size)`` in :attr:`fields`, in order."""
+
+    def __init__(self, m: int, n: int, p: int, k: int, *, effort_index: Sequence[int],
+                 compensated: Sequence[int], speed_index: Sequence[int],
+                 joint_index: Sequence[int], friction: bool, distances: bool) -> None:
+        self.m, self.n, self.p, self.k = m, n, p, k
+        self.effort_index = tuple(int(j) for j in effort_index)
+        self.compensated = tuple(int(j) for j in compensated)
+        self.speed_index = tuple(int(j) for j in speed_index)
+        self.joint_index = tuple(int(i) for i in joint_index)
+        self.friction = bool(friction and k)
+        self.distances = bool(distances)
+        ne, nv, nj = len(self.effort_index), len(self.speed_index), len(self.joint_index)
+        fields = [("tau_law", m), ("a_law", m), ("e", p), ("edot", p), ("w", 1), ("T", m * m),
+                  ("t0", m), ("H", m * m), ("f", m), ("effort_lo", ne), ("effort_hi", ne),
+                  ("speed_lo", nv), ("speed_hi", nv), ("joint_rows", nj * m),
+                  ("joint_lo", nj), ("joint_hi", nj)]
+        if self.friction:
+            fields += [("L", k * m), ("l0", k)]
+        if self.distances:
+            fields += [("S", n * m), ("qdot", n), ("Sdot_eta", n)]
+        self.fields = tuple(fields)
+        self.slices = {}
+        start = 0
+        for name, size in fields:
+            self.slices[name] = slice(start, start + size)
+            start += size
+        self.size = start
+        # The parameter vector: w_n, w_t (p), effort (ne), speed (nv), speed horizon, the joint
+        # barrier's k1 and k2, the joints' lower and upper limits (nj each).
+        self.num_params = 1 + p + ne + nv + 1 + 2 + 2 * nj
+
+    def Key(self) -> tuple:
+        return (self.m, self.n, self.p, self.k, self.effort_index, self.compensated,
+                self.speed_index, self.joint_index, self.friction, self.distances)
+
+    def Params(self, *, posture_weight: float, task_weight: Sequence[float],
+               effort: Sequence[float], speed: Sequence[float], speed_horizon: float, k1: float,
+               k2: float, lower: Sequence[float], upper: Sequence[float]) -> list[float]:
+        """The parameter vector (see the class docstring): ``effort``, ``speed`` (already
+        with its margin) for the layout's actuators, ``lower``/``upper`` (already with the
+        margin) for its joints."""
+        out = [float(posture_weight), *map(float, task_weight), *map(float, effort),
+               *map(float, speed), float(speed_horizon), float(k1), float(k2),
+               *map(float, lower), *map(float, upper)]
+        if len(out) != self.num_params:
+            raise ValueError(f"QpLayout.Params: {len(out)} numbers for {self.num_params}")
+        return out
+
+
+def QpProblem(law: TaskSpaceLaw, dynamics: ReducedDynamics, layout: QpLayout,
+              workspace: MultibodyWorkspace | Param, q: Sequence[Scalar], eta: Sequence[Scalar],
+              r_d: Sequence[Scalar], rdot_d: Sequence[Scalar], rddot_d: Sequence[Scalar],
+              params: Sequence[Scalar], kind: ScalarKind) -> list:
+    """The QP's data at one step as ONE flat list (``layout.fields``), from
+    :func:`QpStepTerms`: the law's command, τ = T η̇ + t0, the cost (``H = Bᵀ W B + w_n I``,
+    ``f = −H a_law``), the effort bounds on T η̇ (``−effort − t0 + τ_hold`` to
+    ``effort − t0 + τ_hold``, τ_hold for a counterbalanced joint, else 0), the speed barrier's
+    bounds on η̇ (``(±v − η)/T_v``), the joint barrier's rows (S's rows) and bounds
+    (``−Ṡη − k₁ q̇ − k₂ (q − lower)`` and ``−Ṡη − k₁ q̇ + k₂ (upper − q)``), and, as the layout asks,
+    the constraint force's map (L, l0) and the kinematics the distance rows need (S, q̇, Ṡη)."""
+    L_ = layout
+    m, p = L_.m, L_.p
+    terms = QpStepTerms(law, dynamics, workspace, q, eta, r_d, rdot_d, rddot_d, kind,
+                        holding=bool(L_.compensated))
+    tau_law, a_law, e, ed, w, T, t0, B, _, Lmat, l0, S, qdot, Sd_eta = terms[:14]
+    ne, nv, nj = len(L_.effort_index), len(L_.speed_index), len(L_.joint_index)
+    i = 0
+    w_n = params[i]
+    i += 1
+    w_t = params[i:i + p]
+    i += p
+    effort = params[i:i + ne]
+    i += ne
+    speed = params[i:i + nv]
+    i += nv
+    horizon, k1, k2 = params[i], params[i + 1], params[i + 2]
+    i += 3
+    lower, upper = params[i:i + nj], params[i + nj:i + 2 * nj]
+    WB = [[w_t[a] * x for x in B[a]] for a in range(p)]
+    H = [[Dot([B[a][r] for a in range(p)], [WB[a][c] for a in range(p)])
+          + (w_n if r == c else 0.0) for c in range(m)] for r in range(m)]
+    f = [-Dot(row, a_law) for row in H]
+    hold = [0.0] * m
+    if L_.compensated:
+        for j in L_.compensated:
+            hold[j] = terms[14][j]
+    effort_lo = [-effort[k] - t0[j] + hold[j] for k, j in enumerate(L_.effort_index)]
+    effort_hi = [effort[k] - t0[j] + hold[j] for k, j in enumerate(L_.effort_index)]
+    inv_h = 1.0 / horizon
+    speed_lo = [(-speed[k] - eta[j]) * inv_h for k, j in enumerate(L_.speed_index)]
+    speed_hi = [(speed[k] - eta[j]) * inv_h for k, j in enumerate(L_.speed_index)]
+    joint_rows, joint_lo, joint_hi = [], [], []
+    for k, c in enumerate(L_.joint_index):
+        joint_rows += list(S[c])
+        base = -Sd_eta[c] - k1 * qdot[c]
+        joint_lo.append(base - k2 * (q[c] - lower[k]))
+        joint_hi.append(base + k2 * (upper[k] - q[c]))
+    out = [*tau_law, *a_law, *e, *ed, w, *[x for row in T for x in row], *t0,
+           *[x for row in H for x in row], *f, *effort_lo, *effort_hi, *speed_lo, *speed_hi,
+           *joint_rows, *joint_lo, *joint_hi]
+    if L_.friction:
+        out += [x for row in Lmat for x in row] + list(l0)
+    if L_.distances:
+        out += [x for row in S for x in row] + list(qdot) + list(Sd_eta)
+    return out
+
+
+def QpProblemFunction(law: TaskSpaceLaw, dynamics: ReducedDynamics,
+                      layout: QpLayout) -> Callable[..., tuple]:
+    """The float function generated from :func:`QpProblem`: ``f(workspace, q, eta, r_d,
+    rdot_d, rddot_d, params)`` returning the flat tuple of ``layout.fields`` (inputs not
+    checked). Cached per model, law, dynamics and layout (not per parameter values)."""
+    model = dynamics.model
+    n, m, p = model.num_positions(), model.num_actuators(), model.num_task_coordinates()
+
+    def Build():
+        def Implementation(tape, ws, q, eta, r_d, rdot_d, rddot_d, params):
+            return QpProblem(law, dynamics, layout, ws, q, eta, r_d, rdot_d, rddot_d, params,
+                             TRACE)
+
+        errors = {cls.__name__: cls for cls in (NotPositiveDefiniteError,
+                                                SingularInputMatrixError,
+                                                SingularTaskJacobianError)}
+        return Trace("qp_problem", Implementation,
+                     {"ws": None, "q": n, "eta": m, "r_d": p, "rdot_d": p, "rddot_d": p,
+                      "params": layout.num_params},
+                     bindings=errors,
+                     doc=f"the QP's data {[name for name, _ in layout.fields]} for "
+                         f"{model.name}, generated from control.qp_terms.QpProblem")
+
+    key = ("qp_problem", law.Key(), dynamics.E.key,
+           dynamics.multibody_dynamics.generated_code_key, layout.Key())
     return Cached(model, key, Build)

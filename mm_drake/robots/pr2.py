@@ -8,8 +8,8 @@ loaded as it comes; built by :func:`~mm_drake.robots.from_urdf.FromUrdf`:
   its base moves in any planar direction and turns at once; in this file the casters'
   rotation and wheel joints are ``fixed`` (``base_link``, 116 kg, and its casters are one rigid
   body), so there are no wheel joints to name; their wheels are meshes without collision
-  geometry, so the base's support polygon is not found (``robot.Support()`` is None). The root link ``base_footprint`` is on the floor below
-  the base's centre.
+  geometry, so the base's support polygon is not found (``robot.Support()`` is None). The
+  root link ``base_footprint`` is on the floor below the base's centre.
 - chain: ``torso_lift_joint`` (prismatic, 0-0.31 m) and the right arm ``r_shoulder_pan_joint``
   … ``r_wrist_roll_joint``; the end effector E is ``r_gripper_tool_frame`` (between the
   fingertips). q = (x, y, φ, torso, 7 arm joints) (n = 11), η = (v_x, v_y, φ̇ in the base frame,

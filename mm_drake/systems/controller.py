@@ -64,6 +64,7 @@ __all__ = [
     "CheckActuatorLimits",
     "ControlModel",
     "LAW_OPTIONS",
+    "LawAcceleration",
     "MakeTaskSpaceLaw",
     "DESIRED_INPUTS",
     "LawErrors",
@@ -120,6 +121,16 @@ def LawErrors(law: TaskSpaceLaw, q: Sequence[Scalar], eta: Sequence[Scalar],
     return law.Errors(q, _ToLaw(law, eta), r_d, rdot_d, kind)
 
 
+def LawAcceleration(law: TaskSpaceLaw, q: Sequence[Scalar], eta: Sequence[Scalar],
+                    r_d: Sequence[Scalar], rdot_d: Sequence[Scalar], rddot_d: Sequence[Scalar],
+                    kind: ScalarKind) -> tuple:
+    """Eq. 11 at the robot's η: ``law.Acceleration`` with η converted to the law's actuator
+    velocities (a :func:`ControlModel`'s) and the acceleration converted back; returns
+    (a (m, the robot's), e, ė, w, λ²)."""
+    a, e, ed, w, lam2 = law.Acceleration(q, _ToLaw(law, eta), r_d, rdot_d, rddot_d, kind)
+    return _FromLaw(law, a), e, ed, w, lam2
+
+
 def TaskSpaceControl(law: TaskSpaceLaw, dynamics: ReducedDynamics,
                      workspace: MultibodyWorkspace | Param, q: Sequence[Scalar],
                      eta: Sequence[Scalar], r_d: Sequence[Scalar], rdot_d: Sequence[Scalar],
@@ -135,8 +146,7 @@ def TaskSpaceControl(law: TaskSpaceLaw, dynamics: ReducedDynamics,
 
     A law on a :func:`ControlModel` in other actuator velocities (a wheel-level base's
     (v, φ̇)) gets η in those and returns its acceleration in them; a is converted back."""
-    a, e, ed, w, lam2 = law.Acceleration(q, _ToLaw(law, eta), r_d, rdot_d, rddot_d, kind)
-    a = _FromLaw(law, a)
+    a, e, ed, w, lam2 = LawAcceleration(law, q, eta, r_d, rdot_d, rddot_d, kind)
     if limits is not None:
         a, kept = ClampToVelocityLimits(limits, eta, a)
     tau = InverseDynamicsTorque(dynamics.model, dynamics.multibody_dynamics, dynamics.E,

@@ -137,9 +137,14 @@ class _SampledController(LeafSystem):
         self._state_port = self.DeclareVectorInputPort("plant_state", n + m)
         self._desired_port = self.DeclareVectorInputPort("desired", 3 * p)
         self._workspace = DeclareWorkspace(self, dynamics)
+        if layout.fields[0][:2] != ("t", 0) or layout.fields[1][:2] != ("x", 1):
+            raise ValueError("a record starts with its fields t and x")
         self._tau_slice = layout.Slice("tau")
+        self._x_slice = layout.Slice("x")
+        self._slices = {name: slice(start, start + size) for name, start, size in layout.fields}
         self._label = name
-        self._step = step  # (context, q, eta, r_d, rdot_d, rddot_d) -> the record's fields
+        # (context, q, eta, r_d, rdot_d, rddot_d, record) writes the step's fields into record.
+        self._step = step
         self._hold = bool(hold)
         if self._hold:
             self._record_index = self.DeclareDiscreteState(layout.size)
@@ -192,12 +197,11 @@ class _SampledController(LeafSystem):
         output.SetFromVector(self._Record(context))
 
     def _Read(self, context):
-        x = self._state_port.EvalBasicVector(context).value()
-        d = self._desired_port.EvalBasicVector(context).value()
-        if not (math.isfinite(float(np.sum(x))) and math.isfinite(float(np.sum(d)))):
+        x = self._state_port.EvalBasicVector(context).value().tolist()
+        d = self._desired_port.EvalBasicVector(context).value().tolist()
+        if not math.isfinite(sum(x) + sum(d)):  # one sum finds any NaN or inf
             self._RaiseNonFinite(context, x, d)
         n, p = self._n, self._p
-        x, d = x.tolist(), d.tolist()
         return x, x[:n], x[n:], d[:p], d[p:2 * p], d[2 * p:]
 
     def _RaiseNonFinite(self, context, x, d):
@@ -217,20 +221,19 @@ class _SampledController(LeafSystem):
 
     def _Record(self, context):
         x, q, eta, r_d, rdot_d, rddot_d = self._Read(context)
+        out = np.empty(self._layout.size)
+        out[0] = context.get_time()
+        out[self._x_slice] = x
         try:
-            values = self._step(context, q, eta, r_d, rdot_d, rddot_d)
+            self._step(context, q, eta, r_d, rdot_d, rddot_d, out)
         except (SingularTaskJacobianError, SingularInputMatrixError,
                 NotPositiveDefiniteError) as err:
             raise type(err)(f"{self._label} at t = {context.get_time()!r} s, q = "
                             f"{[Value(v) for v in q]}: {err}") from None
-        values["t"] = [context.get_time()]
-        values["x"] = x
-        out = np.empty(self._layout.size)
-        for name, start, size in self._layout.fields:
-            out[start:start + size] = values[name]
-        if not math.isfinite(float(np.sum(out[self._tau_slice]))):
-            raise ValueError(f"{self._label}: non-finite tau = {out[self._tau_slice].tolist()} "
-                             f"at t = {context.get_time()!r} s, q = {q}, eta = {eta}")
+        tau = out[self._tau_slice]
+        if not math.isfinite(tau.sum()):
+            raise ValueError(f"{self._label}: non-finite tau = {tau.tolist()} at t = "
+                             f"{context.get_time()!r} s, q = {q}, eta = {eta}")
         return out
 
 
@@ -285,11 +288,13 @@ class SampledTaskSpaceController(_SampledController):
     def actuator_limits(self) -> ActuatorLimits | None:
         return self._limits
 
-    def _Step(self, context, q, eta, r_d, rdot_d, rddot_d):
+    def _Step(self, context, q, eta, r_d, rdot_d, rddot_d, out):
         ws = self._workspace.Eval(context)
         tau, e, ed, w, _, a, scale = self._control_fn(ws, q, eta, r_d, rdot_d, rddot_d)
-        return {"tau": tau, "a": a, "limit_scale": [scale], "posture_error": e,
-                "posture_error_rate": ed, "manipulability": [w]}
+        s = self._slices
+        out[s["tau"]], out[s["a"]], out[s["limit_scale"]] = tau, a, scale
+        out[s["posture_error"]], out[s["posture_error_rate"]] = e, ed
+        out[s["manipulability"]] = w
 
 
 class QpTaskSpaceController(_SampledController):
@@ -400,19 +405,21 @@ class QpTaskSpaceController(_SampledController):
         ``"distance:<slot>"``)."""
         return self._qp.constraint_names
 
-    def _Step(self, context, q, eta, r_d, rdot_d, rddot_d):
+    def _Step(self, context, q, eta, r_d, rdot_d, rddot_d, out):
         ws = self._workspace.Eval(context)
         qp_ws = self._qp_workspace.Eval(context)
         step = self._qp.Solve(qp_ws, ws, q, eta, r_d, rdot_d, rddot_d)
-        slots = self._layout.Slice("distance")
-        distance = np.full(slots.stop - slots.start, np.nan)
+        s = self._slices
+        out[s["tau"]], out[s["etadot"]], out[s["tau_law"]] = step.tau, step.etadot, step.tau_law
+        out[s["status"]] = STATUS_CODES[step.status]
+        out[s["iterations"]], out[s["solve_time"]] = step.iterations, step.solve_time
+        out[s["posture_error"]] = step.posture_error
+        out[s["posture_error_rate"]] = step.posture_error_rate
+        out[s["manipulability"]] = step.manipulability
+        out[s["active"]], out[s["slack"]] = step.active, step.slack
+        distance = out[s["distance"]]
+        distance[:] = np.nan
         distance[:len(step.distances)] = step.distances
-        return {"tau": step.tau, "etadot": step.etadot, "tau_law": step.tau_law,
-                "status": [STATUS_CODES[step.status]], "iterations": [step.iterations],
-                "solve_time": [step.solve_time], "posture_error": step.posture_error,
-                "posture_error_rate": step.posture_error_rate,
-                "manipulability": [step.manipulability], "active": step.active,
-                "slack": step.slack, "distance": distance}
 
 
 def _Dynamics(robot, dynamics):
