@@ -119,6 +119,24 @@ def test_efforts_hold_at_every_control_step(robot):
     assert np.all(np.abs(run.tau) <= effort * (1 + 1e-9))
 
 
+def test_constraint_margins_and_their_figure(robot):
+    """analysis.qp_plots: the margins of a QP run are >= 0 where the QP keeps the limits and
+    reach 0 where they bind (efforts at 10 %); the figure draws its three panels."""
+    from mm_drake.analysis.qp_plots import ConstraintMargins, DrawQpRun
+
+    limits = robot.ActuatorLimits().WithScale(effort=0.1)
+    _, run = _PioneerRun(robot, "qp", limits, duration=1.0)
+    margins = ConstraintMargins(run, robot, limits=limits)
+    assert set(margins) >= {"t", "efforts", "speeds"}
+    assert margins["efforts"].min() >= -1e-9 and margins["efforts"].min() < 1e-6
+    assert margins["speeds"].min() > 0.0
+    fig = DrawQpRun(run, robot, limits=limits)
+    assert len(fig.axes) == 3
+    with pytest.raises(ValueError, match="not a QP run"):
+        ConstraintMargins(Simulate(BuildClosedLoop(robot, PAPER_EXAMPLE.MakeTrajectory(0.1),
+                                                   4.0, 4.0), 0.1, q0=PAPER_EXAMPLE.q0), robot)
+
+
 def test_speeds_hold_at_every_control_step(robot):
     """Must show 2 (speeds): the actuators' speeds from the logged state stay within the
     description's (scaled) speed limits at every control step."""

@@ -30,6 +30,7 @@ from mm_drake.analysis.plots import LegendOutside, NewFigure, SaveFigures
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
+    from mm_drake.dynamics.limits import ActuatorLimits
     from mm_drake.robots.robot import Robot
     from mm_drake.systems.closed_loop import SimulationResult
 
@@ -46,17 +47,20 @@ def _Records(result):
 
 
 def ConstraintMargins(result: SimulationResult, robot: Robot,
-                      minimum_distance: float | None = None) -> dict:
+                      minimum_distance: float | None = None,
+                      limits: ActuatorLimits | None = None) -> dict:
     """The margins of the module docstring at every control step of a QP run: a dict
     ``{"t": (N,), group: (N,)}`` with the groups the robot has limits for (``"efforts"``,
-    ``"speeds"``, ``"joint_limits"``, and ``"distances"`` with ``minimum_distance``)."""
+    ``"speeds"``, ``"joint_limits"``, and ``"distances"`` with ``minimum_distance``);
+    ``limits``: the actuator limits the run kept (default the description's,
+    ``robot.ActuatorLimits()``)."""
     from mm_drake.robots.limits import CompensatedActuators, HoldingEfforts
 
     records = _Records(result)
     model = robot.model
     n = model.num_positions()
     q, eta, tau = records["x"][:, :n], records["x"][:, n:], records["tau"]
-    limits = robot.ActuatorLimits()
+    limits = robot.ActuatorLimits() if limits is None else limits
     out = {"t": records["t"]}
     effort = np.array(limits.effort)
     finite = np.isfinite(effort)
@@ -87,11 +91,12 @@ def ConstraintMargins(result: SimulationResult, robot: Robot,
 
 
 def DrawQpRun(result: SimulationResult, robot: Robot,
-              minimum_distance: float | None = None) -> Figure:
-    """Three panels: the margins (top), which constraint groups were active or relaxed at each
-    step (middle), the solve time per step (bottom)."""
+              minimum_distance: float | None = None,
+              limits: ActuatorLimits | None = None) -> Figure:
+    """Three panels: the margins (top; :func:`ConstraintMargins`), which constraint groups
+    were active or relaxed at each step (middle), the solve time per step (bottom)."""
     records = _Records(result)
-    margins = ConstraintMargins(result, robot, minimum_distance)
+    margins = ConstraintMargins(result, robot, minimum_distance, limits)
     t = margins["t"]
     fig, axes = NewFigure(3, 1, (8.0, 7.5), sharex=True)
     ax = axes[0]
