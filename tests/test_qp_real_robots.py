@@ -117,3 +117,62 @@ def test_pr2_without_its_counterbalance_says_its_shoulder_cannot_hold(pr2):
     lift = list(pr2.model.actuator_velocity_names()).index("r_shoulder_lift_jointdot")
     assert abs(hold[lift]) > 50.0 > 30.0 == effort[lift]
     assert np.max(np.linalg.norm(run.posture_error[:, :3], axis=1)) > 0.1  # it gave way
+
+
+def test_base_weight_lets_the_arm_do_more(pr2_balanced):
+    """base_weight: the weighted right inverse makes base motion dearer. PR2 tracing a 0.1 m
+    circle with its tool (one lap in 4 s): with a weight of 10 on the base the base travels at most 0.7 of what
+    it travels with the minimum-norm B⁺, the tool's path and
+    its tracking are the same, in both controllers."""
+    from pydrake.math import RotationMatrix
+
+    from mm_drake.trajectories import PoseCircle
+
+    robot = pr2_balanced
+    q0, _ = _Start(robot, middle=True)
+    q0[3] = 0.15
+    X0 = robot.model.CalcEndEffectorPose(q0)
+    circle = PoseCircle(center=X0.translation() - [0.1, 0.0, 0.0], radius=0.1, period=4.0,
+                        orientation=RotationMatrix.MakeZRotation(-np.pi / 2).multiply(
+                            X0.rotation()), heading="constant", duration=4.0)
+    for controller in ("analytic", "qp"):
+        paths = {}
+        for weight in (None, 10.0):
+            loop = BuildClosedLoop(robot, circle, 4.0, 4.0, controller=controller,
+                                   control_period=1e-3, null_space="damping",
+                                   desired_input="stacked", base_weight=weight)
+            run = _Quiet(Simulate, loop, 4.0, q0=q0, limits="ignore")
+            base = np.sum(np.linalg.norm(np.diff(run.q[:, :2], axis=0), axis=1))
+            tool = np.sum(np.linalg.norm(np.diff(run.r[:, :3], axis=0), axis=1))
+            late = np.max(np.abs(run.posture_error[run.times >= 2.0]))
+            paths[weight] = (base, tool, late)
+        (b1, t1, e1), (b10, t10, e10) = paths[None], paths[10.0]
+        assert b10 <= 0.7 * b1, (controller, b1, b10)
+        assert abs(t10 - t1) <= 0.01 * t1
+        assert e1 < 1e-2 and e10 < 1e-2, (e1, e10)
+
+
+def test_the_weighted_inverse_is_the_w_nearest_solution(robot):
+    """TaskSpaceLaw(actuator_weights=W) with no null-space term: B a = v exactly (eq. 10) and
+    a = W⁻¹ Bᵀ (B W⁻¹ Bᵀ)⁻¹ v, the solution of least ‖a‖_W (computed here with numpy)."""
+    from mm_drake.control.task_space import TaskSpaceLaw
+    from mm_drake.kinematics.scalar import FLOAT
+
+    model = robot.model
+    W = np.array([10.0, 10.0, 1.0, 2.0])
+    law = TaskSpaceLaw(model, 4.0, 4.0, null_space="none", actuator_weights=W)
+    plain = TaskSpaceLaw(model, 4.0, 4.0, null_space="none")
+    q, eta = np.array([0.3, -0.2, 0.7, 0.4, -0.5]), np.array([0.1, 0.2, -0.1, 0.3])
+    r_d = model.CalcPosture(q) + 0.05
+    args = (q.tolist(), eta.tolist(), r_d.tolist(), [0.01] * 3, [0.0] * 3, FLOAT)
+    a = np.array(law.Acceleration(*args)[0])
+    a_plain = np.array(plain.Acceleration(*args)[0])
+    B = model.CalcB(q)
+    v = B @ a_plain  # the task acceleration both must give (the minimum-norm one gives it)
+    Winv = np.diag(1.0 / W)
+    expected = Winv @ B.T @ np.linalg.solve(B @ Winv @ B.T, v)
+    assert np.allclose(B @ a, v, rtol=0, atol=1e-12)
+    assert np.allclose(a, expected, rtol=1e-12, atol=1e-12)
+    assert not np.allclose(a, a_plain)
+    with pytest.raises(ValueError, match="actuator_weights must be 4 positive"):
+        TaskSpaceLaw(model, 4.0, 4.0, actuator_weights=[1.0, -1.0, 1.0, 1.0])

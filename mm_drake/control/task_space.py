@@ -80,6 +80,15 @@ paper's robot, the self-motion "turn the base one way, joint 4 the other"). ``a_
   scaling B's rows (changing the task's units: metres against radians in a 6-D pose), which w
   is not. ``benchmarks/bench_tiago.py`` measures both on TIAGo.
 
+Base against arm. The minimum-norm B⁺ splits a task motion between the base and the arm by the
+actuators' units alone (for PR2 the base drives 3.3 m for a 0.48 m tool path). With
+``actuator_weights`` W (m positive numbers, in the law's actuator order) B⁺ is the weighted
+right inverse ``W⁻¹ Bᵀ (B W⁻¹ Bᵀ + λ² I)⁻¹``, the solution of B a = v nearest a_null in the
+metric W: a weight of 10 on the base's actuators makes base motion ten times dearer than arm
+motion, and the arm does more of the task. The null-space term and eq. 10 are unchanged
+(``B B⁺ = I`` still holds where λ = 0); the manipulability and its damping stay B's own.
+``MakeTaskSpaceLaw(..., base_weight=k)`` gives k to the base's actuators and 1 to the others.
+
 One implementation. :meth:`TaskSpaceLaw.Acceleration` is the law on scalars of any kind; the
 controller system runs it on AutoDiffXd (for ``Linearize``) and, for floats, runs the function
 generated from it together with eq. 9 (``mm_drake.systems.controller``).
@@ -211,6 +220,9 @@ class TaskSpaceLaw:
         limit_margin: β in (0, 0.5), the width of each band next to a limit as a fraction of
             the joint's range, for ``"joint_limits"``.
         log_manipulability_gain: k_m >= 0 [1/s²], for ``"joint_limits"``.
+        actuator_weights: None (the minimum-norm B⁺) or m positive weights W of the weighted
+            right inverse (see the module docstring), in the order of the law's actuator
+            velocities.
 
     Raises:
         ValueError: bad gains or options.
@@ -224,7 +236,8 @@ class TaskSpaceLaw:
                  position_limits: tuple[npt.ArrayLike, npt.ArrayLike] | None = None,
                  limit_gain: float = DEFAULT_LIMIT_GAIN,
                  limit_margin: float = DEFAULT_LIMIT_MARGIN,
-                 log_manipulability_gain: float = DEFAULT_LOG_MANIPULABILITY_GAIN) -> None:
+                 log_manipulability_gain: float = DEFAULT_LOG_MANIPULABILITY_GAIN,
+                 actuator_weights: Sequence[float] | None = None) -> None:
         if not isinstance(model, MobileManipulatorModel):
             raise ValueError(f"model must be a MobileManipulatorModel; got {type(model).__name__}")
         if null_space not in NULL_SPACE_MODES:
@@ -265,6 +278,22 @@ class TaskSpaceLaw:
                     "null_space='joint_limits' needs a coordinate of q with two finite limits; "
                     f"position_limits give none for q = {list(model.position_names())} (the "
                     "robot's joints have no limits: use null_space='manipulability')")
+        self.actuator_weights = None
+        self._inverse_weights = None
+        if actuator_weights is not None:
+            m = model.num_actuators()
+            try:
+                weights = np.array(actuator_weights, dtype=float).reshape(-1)
+            except (TypeError, ValueError):
+                weights = np.array([])
+            if weights.shape != (m,) or not np.all(np.isfinite(weights)) or np.any(
+                    weights <= 0.0):
+                raise ValueError(
+                    f"actuator_weights must be {m} positive finite numbers, one per actuator "
+                    f"{list(model.actuator_velocity_names())}; got {actuator_weights!r}")
+            if not np.all(weights == 1.0):
+                self.actuator_weights = tuple(weights.tolist())
+                self._inverse_weights = (1.0 / weights).tolist()
         self._angular = tuple(bool(a) for a in model.task.angular)
         self._kp = self.Kp.tolist()
         self._kd = self.Kd.tolist()
@@ -279,7 +308,8 @@ class TaskSpaceLaw:
         d = self.damping
         return (self.Kp.tobytes(), self.Kd.tobytes(), self.null_space, self.null_space_damping,
                 self.manipulability_gain, d.threshold, d.max_damping, self._angular,
-                self.limit_gain, self._bands, self.log_manipulability_gain)
+                self.limit_gain, self._bands, self.log_manipulability_gain,
+                self.actuator_weights)
 
     def Options(self) -> dict:
         """The keyword arguments that rebuild this law (for copies)."""
@@ -287,7 +317,8 @@ class TaskSpaceLaw:
                     manipulability_gain=self.manipulability_gain, damping=self.damping,
                     position_limits=self.position_limits, limit_gain=self.limit_gain,
                     limit_margin=self.limit_margin,
-                    log_manipulability_gain=self.log_manipulability_gain)
+                    log_manipulability_gain=self.log_manipulability_gain,
+                    actuator_weights=self.actuator_weights)
 
     def PredictedTaskEigenvalues(self) -> np.ndarray:
         """The eigenvalues eq. 10 prescribes (see :func:`PredictedTaskEigenvalues`)."""
@@ -362,10 +393,16 @@ class TaskSpaceLaw:
             Require(det > _SINGULAR_RTOL * mean**p, SingularTaskJacobianError,
                     "B(q) B(q)ᵀ is singular and the singularity damping is off (w_0 = 0 or "
                     "λ_max = 0); use a SingularityDamping with threshold > 0: det(B Bᵀ) =", det)
-        Gd = [[G[i][j] + lam2 if i == j else G[i][j] for j in range(p)] for i in range(p)]
+        if self._inverse_weights is None:
+            BW, GW = B, G
+        else:  # the weighted right inverse W⁻¹ Bᵀ (B W⁻¹ Bᵀ + λ² I)⁻¹
+            inv = self._inverse_weights
+            BW = [[x * c for x, c in zip(row, inv)] for row in B]
+            GW = [[Dot(BW[i], B[j]) for j in range(p)] for i in range(p)]
+        Gd = [[GW[i][j] + lam2 if i == j else GW[i][j] for j in range(p)] for i in range(p)]
         y = SolveSPD(Gd, v, SingularTaskJacobianError,
                      "B(q) B(q)ᵀ + λ² I (the task Jacobian B has lost rank)")
-        a = MatVec(Transpose(B), y)
+        a = MatVec(Transpose(BW), y)
         if a_null is not None:
             a = [a[j] + a_null[j] for j in range(m)]
         return a, e, ed, w, lam2

@@ -128,7 +128,7 @@ RELATIVE_KINDS = (*_RELATIVE_KEYS, *_RELATIVE_POSE_KEYS)
 #: Options a scenario's ``controller_options`` may hold (``TaskSpaceController``'s other
 #: keywords are the scenario's own fields).
 CONTROLLER_OPTIONS = ("limit_gain", "limit_margin", "log_manipulability_gain",
-                      "position_limits", "damping")
+                      "position_limits", "damping", "actuator_weights", "base_weight")
 
 #: ω_n [rad/s] of the gains when neither Kp/Kd nor natural_frequency is given: the paper
 #: example's (K_p = 4, K_d = 4, critically damped).

@@ -49,6 +49,7 @@ from mm_drake.kinematics.model import MobileManipulatorModel
 from mm_drake.kinematics.scalar import AUTODIFF, FLOAT, TRACE, Select, Value
 from mm_drake.robots.robot import Robot
 from mm_drake.systems.workspace import DeclareWorkspace
+from mm_drake.validation import Positive
 from mm_drake.wheels.base import VelocityBasisBase
 
 if TYPE_CHECKING:
@@ -171,6 +172,8 @@ LAW_OPTIONS = {
     "limit_gain": DEFAULT_LIMIT_GAIN,
     "limit_margin": DEFAULT_LIMIT_MARGIN,
     "log_manipulability_gain": DEFAULT_LOG_MANIPULABILITY_GAIN,
+    "actuator_weights": None,
+    "base_weight": None,
 }
 
 
@@ -179,7 +182,9 @@ def MakeTaskSpaceLaw(robot: Robot, Kp: npt.ArrayLike, Kd: npt.ArrayLike,
     """The law of eqs. 10-11 a controller of ``robot`` runs (on :func:`ControlModel` of its
     model), with the options of :data:`LAW_OPTIONS`; ``position_limits`` defaults, for
     ``null_space="joint_limits"``, to the robot's joint limits (``robot.position_limits()``,
-    the URDF's) without the base's planar pose x, y, φ.
+    the URDF's) without the base's planar pose x, y, φ; ``base_weight`` k sets the
+    ``actuator_weights`` to k for the base's actuators and 1 for the others (base motion k
+    times dearer than arm motion; ``mm_drake.control.task_space``).
 
     Raises:
         ValueError: an unknown option (the message lists the valid ones), bad gains or options.
@@ -190,6 +195,14 @@ def MakeTaskSpaceLaw(robot: Robot, Kp: npt.ArrayLike, Kd: npt.ArrayLike,
                          f"{sorted(LAW_OPTIONS)}")
     options = {**LAW_OPTIONS, **options}
     model = robot.model
+    base_weight = options.pop("base_weight")
+    if base_weight is not None:
+        if options["actuator_weights"] is not None:
+            raise ValueError("give base_weight or actuator_weights, not both")
+        weight = Positive("base_weight", base_weight, "(relative to the arm's actuators)")
+        law_model = ControlModel(model)
+        mb = law_model.base.num_actuators()
+        options["actuator_weights"] = [weight] * mb + [1.0] * (law_model.num_actuators() - mb)
     if options["null_space"] == "joint_limits" and options["position_limits"] is None:
         # The joints' limits: the base's planar pose (x, y, φ) on the floor is no joint.
         lower, upper = robot.position_limits()
@@ -314,6 +327,9 @@ def TaskSpaceController_(T):
                 (model-error studies: ``robot.MakeDynamics(mass_scale=1.2)``).
             null_space, null_space_damping, manipulability_gain, damping: the null-space term
                 and the singularity damping (see ``mm_drake.control.task_space``).
+            actuator_weights, base_weight: the weighted right inverse that splits the task
+                between base and arm (``mm_drake.control.task_space``; default the
+                minimum-norm B⁺).
             position_limits, limit_gain, limit_margin, log_manipulability_gain: for
                 ``null_space="joint_limits"`` (``position_limits`` default: the robot's joint
                 limits, ``robot.position_limits()`` (the URDF's) without the base's planar
@@ -340,6 +356,8 @@ def TaskSpaceController_(T):
                        limit_gain: float = DEFAULT_LIMIT_GAIN,
                        limit_margin: float = DEFAULT_LIMIT_MARGIN,
                        log_manipulability_gain: float = DEFAULT_LOG_MANIPULABILITY_GAIN,
+                       actuator_weights: Sequence[float] | None = None,
+                       base_weight: float | None = None,
                        desired_input: str = "separate",
                        actuator_limits: ActuatorLimits | bool | None = None,
                        converter: SystemScalarConverter | None = None,
@@ -370,7 +388,9 @@ def TaskSpaceController_(T):
                                          manipulability_gain=manipulability_gain,
                                          damping=damping, position_limits=position_limits,
                                          limit_gain=limit_gain, limit_margin=limit_margin,
-                                         log_manipulability_gain=log_manipulability_gain)
+                                         log_manipulability_gain=log_manipulability_gain,
+                                         actuator_weights=actuator_weights,
+                                         base_weight=base_weight)
             self._desired_input = desired_input
             self._limits = CheckActuatorLimits(robot, actuator_limits)
             n, m = model.num_positions(), model.num_actuators()
