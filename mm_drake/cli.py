@@ -977,7 +977,8 @@ def _CmdAnimate(args: argparse.Namespace) -> int:
     SaveAnimationHtml(html, result.times, result.q, robot=closed_loop.robot,
                       r_desired_path=result.r_d[:, :columns],
                       r_actual_path=result.r[:, :columns], scene=scene)
-    drawn = f", the scene's {len(scene.obstacles)} obstacles drawn" if scene is not None else ""
+    drawn = (f", the scene's {_Count(len(scene.obstacles), 'obstacle')} drawn"
+             if scene is not None else "")
     print(f"wrote {html} ({html.stat().st_size / 1e6:.1f} MB, {result.times[-1]:.1f} s of "
           f"motion{drawn}); open it in a browser")
     return 0
@@ -1029,7 +1030,9 @@ def _CmdDemo(args: argparse.Namespace) -> int:
 #: start, the controller's null-space term, the circle's radius (the pioneer's arm straight
 #: ahead; TIAGo's arm folded in front of it, away from its joint limits and singularities).
 #: Any other robot: the arm at its default run's start posture
-#: (``mm_drake.scenarios.default.DefaultStartPosture``), ``"damping"``, 1 m.
+#: (``mm_drake.scenarios.default.DefaultStartPosture``), ``"joint_limits"`` (with self-motion
+#: damping alone a UR5 on the PMB-2 base drifts into its singularity within 3 s of the lap),
+#: 1 m.
 COMPARE_PHYSICS_ROBOTS = {
     "pioneer": {"arm_posture": None, "null_space": "manipulability", "radius": 1.0},
     "pioneer_cyton_5dof": {"arm_posture": None, "null_space": "manipulability", "radius": 1.0},
@@ -1153,7 +1156,7 @@ def _CmdComparePhysics(args: argparse.Namespace) -> int:
 
             n_arm = robot.model.chain.num_joints() - 3
             settings = {"arm_posture": DefaultStartPosture(robot)[3:3 + n_arm],
-                        "null_space": "damping", "radius": 1.0}
+                        "null_space": "joint_limits", "radius": 1.0}
         comparison = CircleScenario(robot, radius=args.radius or settings["radius"],
                                     speed=args.speed, ramp_time=args.ramp_time,
                                     duration=args.duration,

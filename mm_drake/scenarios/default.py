@@ -9,29 +9,36 @@ The default run (:func:`DefaultScenario`) of every other robot (a preset or a ro
 
 - **start** (:func:`DefaultStartPosture`): the base at the origin, heading along x, at rest;
   the joints at the best-conditioned of :data:`START_CANDIDATES` + 1 postures: the mid-range
-  posture (each joint halfway between its ``<limit>``\\ s; 0 for a joint whose range is wider
+  posture (each joint halfway between its ``<limit>`` values; 0 for a joint whose range is wider
   than 2π or unlimited) and :data:`START_CANDIDATES` postures drawn (seed 0) uniformly within
-  the middle half of each joint's range (±π/2 about 0 for the joints without such a range),
-  the one with the largest manipulability √det(B Bᵀ) among those whose end effector is at
-  least :data:`MIN_START_HEIGHT` above the floor (all, if none is). So every joint starts at
-  least a quarter of its range inside its limits, away from the singular postures a mid-range
-  or zero posture can be (a UR arm's limits are ±2π: all joints at 0 is its wrist and elbow
-  singularity); wheel angles (at the wheel level) start at 0.
+  the middle half of each joint's range (±π/2 about 0 for the joints without such a range).
+  Of those whose end effector is at least :data:`MIN_START_HEIGHT` above the floor and whose
+  weight the joints hold with at most :data:`MAX_START_EFFORT_SHARE` of each effort limit
+  (less a declared passive gravity compensation; where none does, with at most the whole
+  limit, then any), the one with the largest manipulability √det(B Bᵀ). So every joint starts
+  at least a quarter of its range inside its limits, away from the singular postures a
+  mid-range or zero posture can be (a UR arm's limits are ±2π: all joints at 0 is its wrist
+  and elbow singularity), and not hanging on its motors (PR2's arm, whose spring
+  counterbalance its URDF lacks, needs 52 N m of its shoulder's 30 N m at q = 0); wheel
+  angles (at the wheel level) start at 0.
 - **trajectory**, placed relative to the start so that the desired posture starts where the
   end effector is (no initial error; the error rate starts at ṙ_d(0), the robot being at rest):
 
   - task ``"pose_so3"``: a relative ``pose_circle`` (``Scenario``'s relative pose kinds):
     a horizontal circle of radius :data:`RADIUS` through p_WE(q0), one lap in :data:`PERIOD`
-    (0.063 m/s), the tool's orientation held at R_WE(q0) (``heading = "constant"``) but
+    (0.031 m/s), the tool's orientation held at R_WE(q0) (``heading = "constant"``) but
     nodding by ±:data:`TILT` once per lap, so that all six task coordinates move;
   - ``"planar_pose"`` (x_E, y_E, φ_E) and ``"position_xy"``: a ``circle`` of the same radius
     and period through the start position, the yaw held at φ_E(q0);
   - any other task (``"position"``, ``"pose"``): a relative ``point_to_point`` move of
     :data:`MOVE` m along x and y in half the duration, then held.
 - **controller**: eqs. 9-11 with K_p = ω_n² I, K_d = 2 ω_n I, ω_n = 2 rad/s (critically
-  damped, the examples' gains: the error settles in ~3 s); the null-space term
-  ``"joint_limits"`` (it keeps the joints inside their limits and the manipulability up) for a
-  robot with joint limits, the paper's ``"manipulability"`` otherwise.
+  damped, the examples' gains: the error settles in ~3 s, e(t) = ė(0) t e^(−ω_n t) from this
+  start, peak ρΩ/(ω_n e) = 5.8 mm at t = 0.5 s); the null-space term :data:`NULL_SPACE`, the
+  self-motion damping alone: over the lap it leaves no limit crossed on PR2, TIAGo Pro and
+  arms mounted on the PMB-2 base, while ``"joint_limits"`` (its log-manipulability gradient)
+  carries PR2's shoulder past its effort limit and the paper's manipulability gradient TIAGo
+  Pro's torso out of its range.
 - **run**: :data:`DURATION` s (one lap), ``runge_kutta3`` at accuracy 1e-6, logged at 100 Hz,
   the description's limits checked as in every run (``limits = "default"``).
 """
@@ -56,6 +63,8 @@ __all__ = [
     "MAX_START_EFFORT_SHARE",
     "MIN_START_HEIGHT",
     "MOVE",
+    "NATURAL_FREQUENCY",
+    "NULL_SPACE",
     "OWN_SCENARIOS",
     "PERIOD",
     "RADIUS",
