@@ -130,3 +130,28 @@ def test_a_scenario_file_names_its_scene(reach, tmp_path):
     assert d.min() >= D_MIN - 1e-4
     with pytest.raises(ValueError, match="for controller = 'qp'"):
         Scenario(scene="cabinet.toml")
+
+
+def test_chosen_self_collision_pairs_keep_the_arm_off_the_base():
+    """Self-collision pairs without a scene: TIAGo told to put its tool into its own base.
+    Without the pairs the wrist goes 4 cm into the base's hull; with them every chosen pair
+    keeps d >= d_min (checked by a query of its own)."""
+    robot = Tiago()
+    n = robot.model.num_positions()
+    q0 = np.array((0.0, 0.0, 0.0, 0.20, 1.5, 0.0, -1.5, 1.5, 0.0, 0.0, 0.0))
+    X0 = robot.model.CalcEndEffectorPose(q0)
+    into_base = PosePointToPoint(X0, RigidTransform(X0.rotation(), [0.2, 0.0, 0.24]), 2.5,
+                                 hold=True)
+    pairs = tuple((link, "base_link") for link in ("arm_tool_link", "wrist_ft_link",
+                                                    "arm_6_link", "arm_5_link"))
+    check = DistanceQuery(robot, Scene(()), self_collision_pairs=pairs, influence_distance=2.0)
+    closest = {}
+    for chosen in ((), pairs):
+        loop = BuildClosedLoop(robot, into_base, 4.0, 4.0, controller="qp",
+                               null_space="damping", desired_input="stacked",
+                               qp=QpOptions(self_collision_pairs=chosen))
+        run = _Quiet(Simulate, loop, 3.5, q0=q0, limits="ignore")
+        closest[bool(chosen)] = min(check.Calc(x[:n], np.zeros(n)).distance.min()
+                                    for x in run.controller_records["x"][::5])
+    assert closest[False] < -0.02, closest
+    assert closest[True] >= D_MIN - 1e-4, closest

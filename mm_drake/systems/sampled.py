@@ -349,8 +349,11 @@ class QpTaskSpaceController(_SampledController):
         limits = CheckActuatorLimits(robot, actuator_limits)
         if position_limits is None:
             position_limits = robot.position_limits()
-        if scene is not None and distance_query is None and options.distances:
-            from mm_drake.scene import DistanceQuery, RobotCollisionGeometry
+        if (distance_query is None and options.distances
+                and (scene is not None or options.self_collision_pairs)):
+            from mm_drake.scene import DistanceQuery, RobotCollisionGeometry, Scene
+
+            scene = Scene(()) if scene is None else scene  # self-collision pairs alone
 
             collision = RobotCollisionGeometry(robot)
 
