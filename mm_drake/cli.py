@@ -217,10 +217,10 @@ _ROBOT_HELP = ("a robot preset (pioneer = pioneer_cyton_5dof, tiago, ridgeback_u
                "tiago_pro) or a robot file (.toml, .yaml) naming a URDF")
 
 
-def _AddRobotArgument(p, scenario_help):
+def _AddRobotArgument(p, scenario_help, robot_help=_ROBOT_HELP):
     p.set_defaults(explicit=frozenset())
     p.add_argument("--robot", "--preset", dest="robot", default="pioneer",
-                   help=f"{_ROBOT_HELP} (default: %(default)s)", action=_StoreExplicit)
+                   help=f"{robot_help} (default: %(default)s)", action=_StoreExplicit)
     p.add_argument("--scenario", default=None, metavar="FILE", help=scenario_help,
                    action=_StoreExplicit)
 
@@ -297,7 +297,7 @@ def MakeWheelLevelRobot(spec: str, **options: object) -> Robot:
 _TRAJECTORIES = ("circle", "lemniscate")
 
 
-def _AddControllerArguments(p, compare=False):
+def _AddControllerArguments(p, compare=False, animate=False):
     keeps = ("the robot's effort, speed and joint limits and the friction budget of --mu" if
              compare else "the robot's effort, speed and joint limits and a scene's distances")
     default = ("analytic, or the scenario file's" if compare else
@@ -314,7 +314,8 @@ def _AddControllerArguments(p, compare=False):
                    help="a scene file (.toml, .yaml: mm_drake.scene) whose obstacles the QP "
                         "keeps its distance from (needs --controller qp or a QP scenario)"
                         + ("; real collision geometry in the twin" if compare else
-                           "; animate draws them") + " (default: <the scenario's>, none)",
+                           "; drawn in the animation" if animate else "")
+                        + " (default: <the scenario's>, none)",
                    action=_StoreExplicit)
 
 
@@ -347,7 +348,7 @@ def _AddSimulationArguments(p, animate: bool):
                    help="stop with an error after this many derivative evaluations, so that "
                         "a stiff closed loop (large gains) cannot run on for minutes "
                         "(default: %(default)s, 75 times the Figure 2 run)")
-    _AddControllerArguments(p)
+    _AddControllerArguments(p, animate=animate)
     p.add_argument("--out", default="out", help="output folder (default: %(default)s)")
 
 
@@ -391,7 +392,11 @@ def BuildParser() -> argparse.ArgumentParser:
     _AddRobotArgument(p, "compare on the run of the scenario file FILE (its robot at the wheel "
                          "level, its trajectory, start, gains and controller; --duration, "
                          "--kp, --kd and the controller options given replace its fields) "
-                         "instead of the circle driven from rest (default: <the circle>)")
+                         "instead of the circle driven from rest (default: <the circle>)",
+                      robot_help="a robot with a wheel-level model, run at the wheel level: the "
+                                 "presets pioneer (= pioneer_cyton_5dof) and tiago, or a robot "
+                                 "file (.toml, .yaml) of a differential drive with its "
+                                 "wheel_joints")
     p.add_argument("--mu", type=_Friction, default=1.0,
                    help="Coulomb friction between the wheels and the floor; with --controller "
                         f"qp, also the QP's friction budget, {COMPARE_PHYSICS_FRICTION_SAFETY:g}"
@@ -816,7 +821,7 @@ def _WriteSimulation(closed_loop, result, out: Path, figures: bool, extra_files=
         summary["units"]["min_joint_limit_margin"] = "m or rad"
     summary_path = out / "summary.json"
     summary["files"] = [str(f) for f in [*extra_files, *files, summary_path]]
-    summary_path.write_text(json.dumps(summary, indent=2, allow_nan=False) + "\n")
+    summary_path.write_text(json.dumps(summary, indent=2) + "\n")
     return summary
 
 
@@ -1293,8 +1298,8 @@ def _CmdCampaign(args: argparse.Namespace) -> int:
     results = LoadResults(out)
     report = WriteReport(results, out)
     rate = 60.0 * info["ran"] / info["wall_time"] if info["wall_time"] > 0 else float("nan")
-    print(f"ran {info['ran']} runs in {info['wall_time']:.1f} s ({rate:.1f} runs/min); "
-          f"{len(results)} of {len(campaign)} runs done")
+    print(f"ran {_Count(info['ran'], 'run')} in {info['wall_time']:.1f} s ({rate:.1f} "
+          f"runs/min); {len(results)} of {len(campaign)} runs done")
     succeeded = sum(bool(r.get("success")) for r in results.records)
     kinds = ", ".join(f"{k} {v}" for k, v in sorted(report["failures"].items()))
     print(f"success rate {report['success_rate']:.3f}: {succeeded} of {len(results)} runs met "
