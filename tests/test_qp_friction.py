@@ -13,8 +13,9 @@ from mm_drake.contact.compare import BREAK_THRESHOLD_PERCENT, SLIP_THRESHOLD, Co
 from mm_drake.contact.scenarios import CircleScenario
 from mm_drake.contact.twin import ContactParameters
 from mm_drake.control.qp import FrictionBudget, QpOptions, TaskSpaceQp
-from mm_drake.control.qp_terms import QpStepTermsFunction
+from mm_drake.control.qp_terms import QpStepTerms
 from mm_drake.dynamics.loads import StaticNormalLoads, WheelLoads
+from mm_drake.kinematics.scalar import FLOAT
 from mm_drake.robots import Tiago
 from mm_drake.systems.controller import MakeTaskSpaceLaw
 from mm_drake.trajectories import PosePointToPoint
@@ -74,7 +75,6 @@ def test_the_constraint_force_map_is_eq7s(tiago_wheels, tiago):
     for robot in (tiago_wheels, tiago):
         dynamics = robot.MakeDynamics()
         law = MakeTaskSpaceLaw(robot, 4.0, 4.0)
-        fn = QpStepTermsFunction(law, dynamics)
         ws = dynamics.CreateWorkspace()
         model = robot.model
         n, m, p = model.num_positions(), model.num_actuators(), model.num_task_coordinates()
@@ -82,7 +82,8 @@ def test_the_constraint_force_map_is_eq7s(tiago_wheels, tiago):
         for _ in range(5):
             q, eta = rng.uniform(-1, 1, n), rng.uniform(-1, 1, m)
             r_d = model.CalcPosture(q) + 0.01
-            terms = fn(ws, q.tolist(), eta.tolist(), r_d.tolist(), [0.0] * p, [0.0] * p)
+            terms = QpStepTerms(law, dynamics, ws, q.tolist(), eta.tolist(), r_d.tolist(),
+                                [0.0] * p, [0.0] * p, FLOAT)
             tau_law, a_law, T, t0, L, l0 = (np.array(terms[i]) for i in (0, 1, 5, 6, 9, 10))
             assert np.allclose(T @ a_law + t0, tau_law, rtol=1e-12, atol=1e-9)
             tau = rng.uniform(-5, 5, m)

@@ -17,9 +17,9 @@ analytic law's command (eqs. 9-11), the reduced dynamics of eq. 8 as a linear eq
 - The kinematics the barriers need: q̇ = S η, Ṡη and the rows of S (joint positions obey
   ``q̈ = S η̇ + Ṡη``).
 
-For floats the controller runs the function generated from :func:`QpStepTerms`
-(:func:`QpStepTermsFunction`), as the analytic controller runs the one generated from
-:func:`~mm_drake.systems.controller.TaskSpaceControl`.
+:func:`QpProblem` turns these into the QP's rows and cost as one flat vector; for floats the
+controller runs the function generated from it (:func:`QpProblemFunction`), as the analytic
+controller runs the one generated from :func:`~mm_drake.systems.controller.TaskSpaceControl`.
 
 Units: SI.
 """
@@ -30,6 +30,7 @@ from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING
 
 from mm_drake.codegen import Cached, Trace
+from mm_drake.control.control_model import LawAcceleration
 from mm_drake.control.task_space import SingularTaskJacobianError, TaskSpaceLaw
 from mm_drake.dynamics.reduced import (
     InverseDynamicsTorque,
@@ -45,8 +46,7 @@ if TYPE_CHECKING:
     from mm_drake.dynamics.multibody import MultibodyWorkspace
     from mm_drake.kinematics.scalar import Scalar, ScalarKind
 
-__all__ = ["QP_TERMS", "QpLayout", "QpProblem", "QpProblemFunction", "QpStepTerms",
-           "QpStepTermsFunction"]
+__all__ = ["QP_TERMS", "QpLayout", "QpProblem", "QpProblemFunction", "QpStepTerms"]
 
 #: The outputs of :func:`QpStepTerms`, in order.
 QP_TERMS = ("tau_law", "a_law", "e", "edot", "w", "T", "t0", "B", "Bdot_eta", "L", "l0", "S",
@@ -81,8 +81,6 @@ def QpStepTerms(law: TaskSpaceLaw, dynamics: ReducedDynamics, workspace: Multibo
     - ``S`` (n × m), ``qdot`` (n) = S η and ``Sdot_eta`` (n) = Ṡη;
     - with ``holding``, also ``tau_hold`` (m): the effort that holds q at rest against gravity
       (eq. 9 at η = 0, η̇ = 0), what a passive counterbalance carries for its joints."""
-    from mm_drake.systems.controller import LawAcceleration
-
     model = dynamics.model
     multibody = dynamics.multibody_dynamics
     a_law, e, ed, w, _ = LawAcceleration(law, q, eta, r_d, rdot_d, rddot_d, kind)
@@ -125,33 +123,6 @@ def QpStepTerms(law: TaskSpaceLaw, dynamics: ReducedDynamics, workspace: Multibo
         out.append(InverseDynamicsTorque(model, multibody, dynamics.E, workspace, q, rest, rest,
                                          kind))
     return out
-
-
-def QpStepTermsFunction(law: TaskSpaceLaw, dynamics: ReducedDynamics,
-                        holding: bool = False) -> Callable[..., tuple]:
-    """The float function generated from :func:`QpStepTerms` for ``law`` and ``dynamics``:
-    ``f(workspace, q, eta, r_d, rdot_d, rddot_d)`` returning the tuple of :data:`QP_TERMS`
-    (and ``tau_hold`` with ``holding``; nested tuples of floats; inputs not checked). Cached per
-    model, law and dynamics."""
-    model = dynamics.model
-    n, m, p = model.num_positions(), model.num_actuators(), model.num_task_coordinates()
-
-    def Build():
-        def Implementation(tape, ws, q, eta, r_d, rdot_d, rddot_d):
-            return QpStepTerms(law, dynamics, ws, q, eta, r_d, rdot_d, rddot_d, TRACE, holding)
-
-        errors = {cls.__name__: cls for cls in (NotPositiveDefiniteError,
-                                                SingularInputMatrixError,
-                                                SingularTaskJacobianError)}
-        return Trace("qp_step_terms", Implementation,
-                     {"ws": None, "q": n, "eta": m, "r_d": p, "rdot_d": p, "rddot_d": p},
-                     bindings=errors,
-                     doc=f"the QP's step data {QP_TERMS} for {model.name}, generated from "
-                         "control.qp_terms.QpStepTerms")
-
-    key = ("qp_terms", law.Key(), dynamics.E.key, dynamics.multibody_dynamics.generated_code_key,
-           holding)
-    return Cached(model, key, Build)
 
 
 class QpLayout:

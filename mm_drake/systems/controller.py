@@ -26,6 +26,11 @@ from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from mm_drake.codegen import Cached, Trace
+from mm_drake.control.control_model import (
+    ControlModel,
+    LawAcceleration,
+    LawErrors,
+)
 from mm_drake.control.limits import ClampToVelocityLimits, ScaleToEffortLimits
 from mm_drake.control.task_space import (
     DEFAULT_LIMIT_GAIN,
@@ -50,7 +55,6 @@ from mm_drake.kinematics.scalar import AUTODIFF, FLOAT, TRACE, Select, Value
 from mm_drake.robots.robot import Robot
 from mm_drake.systems.workspace import DeclareWorkspace
 from mm_drake.validation import Positive
-from mm_drake.wheels.base import VelocityBasisBase
 
 if TYPE_CHECKING:
     import numpy.typing as npt
@@ -80,56 +84,6 @@ __all__ = [
 #: (the default), or one "desired" port [r_d; ṙ_d; r̈_d] (3p) that saves two port reads and two
 #: output callbacks of the source per evaluation.
 DESIRED_INPUTS = ("separate", "stacked")
-
-
-def ControlModel(model: MobileManipulatorModel) -> MobileManipulatorModel:
-    """The model the task-space law runs on: ``model`` itself, or, when its base declares a
-    ``ControlVelocityBasis`` (a wheel-level base: (v, φ̇)), the same robot with its actuator
-    velocities in that basis (a ``VelocityBasisBase``; cached per model)."""
-    basis = model.base.ControlVelocityBasis()
-    if basis is None:
-        return model
-    N_b, names = basis
-
-    def Build():
-        return MobileManipulatorModel(model.chain, VelocityBasisBase(model.base, N_b, names),
-                                      task=model.task, name=f"{model.name} (control velocities)")
-
-    return Cached(model, "control_model", Build)
-
-
-def _ToLaw(law, eta):
-    """η in the law's actuator velocities (unchanged unless its model's base is a
-    VelocityBasisBase)."""
-    base = law.model.base
-    if not isinstance(base, VelocityBasisBase):
-        return list(eta)
-    mb = base.num_actuators()
-    return base.ToBasis(eta[:mb]) + list(eta[mb:])
-
-
-def _FromLaw(law, a):
-    base = law.model.base
-    if not isinstance(base, VelocityBasisBase):
-        return a
-    mb = base.num_actuators()
-    return base.FromBasis(a[:mb]) + list(a[mb:])
-
-
-def LawErrors(law: TaskSpaceLaw, q: Sequence[Scalar], eta: Sequence[Scalar],
-              r_d: Sequence[Scalar], rdot_d: Sequence[Scalar], kind: ScalarKind) -> tuple:
-    """``law.Errors`` at the robot's η (converted to the law's velocities)."""
-    return law.Errors(q, _ToLaw(law, eta), r_d, rdot_d, kind)
-
-
-def LawAcceleration(law: TaskSpaceLaw, q: Sequence[Scalar], eta: Sequence[Scalar],
-                    r_d: Sequence[Scalar], rdot_d: Sequence[Scalar], rddot_d: Sequence[Scalar],
-                    kind: ScalarKind) -> tuple:
-    """Eq. 11 at the robot's η: ``law.Acceleration`` with η converted to the law's actuator
-    velocities (a :func:`ControlModel`'s) and the acceleration converted back; returns
-    (a (m, the robot's), e, ė, w, λ²)."""
-    a, e, ed, w, lam2 = law.Acceleration(q, _ToLaw(law, eta), r_d, rdot_d, rddot_d, kind)
-    return _FromLaw(law, a), e, ed, w, lam2
 
 
 def TaskSpaceControl(law: TaskSpaceLaw, dynamics: ReducedDynamics,
