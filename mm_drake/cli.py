@@ -609,8 +609,8 @@ def _BaseRun(args) -> _CommandRun:
         from mm_drake.scenarios.paper_example import PAPER_EXAMPLE
 
         return _CommandRun(PAPER_EXAMPLE.AsLemniscateScenario(),
-                    "the paper's robot, gains and options on a figure-eight "
-                    "(PaperExampleConfig.AsLemniscateScenario)")
+                           "the paper's robot, gains and options on a figure-eight "
+                           "(PaperExampleConfig.AsLemniscateScenario)")
     from mm_drake.scenarios.default import RobotScenario, ScenarioOrigin
 
     robot = MakeRobot(args.robot)
@@ -1049,10 +1049,10 @@ _CIRCLE_OPTIONS = ("speed", "radius", "ramp_time")
 
 
 def _ComparisonFromScenario(scenario, robot, args):
-    """(ComparisonScenario, controller options, integrator options) of a scenario file's run on
-    the wheel-level ``robot``: its trajectory, its start (q0 with the wheel angles at 0 where it
-    gives the base-level q), its gains and controller; the given --duration, --kp, --kd
-    replace the file's."""
+    """(the scenario as run, its ComparisonScenario, the controller's options) of a scenario
+    file's run on the wheel-level ``robot``: its trajectory, its start (q0 with the wheel angles
+    at 0 where it gives the base-level q), its gains and null-space options; the given
+    --duration, --kp, --kd replace the file's."""
     from mm_drake.contact.scenarios import ComparisonScenario
 
     model = robot.model
@@ -1106,8 +1106,11 @@ def _ComparisonControllerOptions(args, scenario):
                          "add --controller qp")
     if controller == "analytic":
         if period is not None:
-            raise ValueError("--control-period: the contact twin runs the analytic law at its "
-                             "own step (--time-step); a sampled analytic law is not compared")
+            raise ValueError(f"a control period ({period:g} s, from --control-period or the "
+                             "scenario's control_period) is for the QP here: the contact twin "
+                             "runs the analytic law at its own step (--time-step), so a sampled "
+                             "analytic law is not compared; add --controller qp or leave the "
+                             "period out")
         return {}, None
     qp = (scenario.QpOptions() if scenario is not None and scenario.controller == "qp"
           else QpOptions())

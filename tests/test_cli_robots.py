@@ -272,7 +272,8 @@ def test_compare_physics_runs_a_scenario_file(composed_file, tmp_path, capsys):
     (["--scenario", "{run}", "--robot", "tiago"], "--robot cannot be combined with --scenario"),
     (["--scenario", "{moving}"], "compare-physics starts both runs at rest"),
     (["--scene", "{wall}"], "the obstacles are kept by the QP controller"),
-    (["--control-period", "0.002"], "the contact twin runs the analytic law at its own step"),
+    (["--control-period", "0.002"], "the contact twin runs the analytic law at its own step"
+                                     " (--time-step), so a sampled analytic law is not compared"),
     (["--robot", "{omni}"], "wheel_level=True needs a differential drive"),
 ])
 def test_compare_physics_refusals_are_one_line(argv, message, composed_file, wall_scene,
