@@ -15,6 +15,20 @@ TOML has no null: None is written as the string ``"none"`` and the readers of sc
 campaign files accept ``"none"`` (and YAML's ``null``) for their optional fields. YAML 1.1, as
 PyYAML reads it, takes ``1e-6`` (an exponent without a decimal point) for a string; readers of
 numbers accept such strings (:func:`IsNumber`, :func:`AsNumber`).
+
+The JSON files mm_drake writes (``summary.json``, ``verification.json``, a campaign's
+``campaign.json``, ``runs.jsonl`` and ``report.json``, the limit report in ``simulation.npz``)
+are strict JSON, which every parser reads: :func:`JsonReady` makes the data, :func:`JsonText`
+the text (``allow_nan=False``), :func:`WriteJsonFile` the file. JSON has no NaN or infinity,
+so **a number that is not finite is written as null**; a reader finds null where the value was
+NaN (not computed, or undefined: e.g. the largest error of a check that did not run) or ±inf
+(unbounded: e.g. the margin to limits a robot does not have, or a condition number at an exact
+singularity). Where the difference matters, the record says so in another field.
+
+Output files: :func:`OutputPath` (and :func:`WriteTextFile`, :func:`OutputFolder`) check a path
+before anything is written, and turn what the operating system refuses into a ``ValueError``
+naming the path: a folder given for a file, a file given for a folder, a parent that is a file,
+a folder that cannot be created or written to. A missing parent folder is created.
 """
 
 from __future__ import annotations
@@ -38,8 +52,9 @@ if sys.version_info >= (3, 11):
 else:  # Python 3.10: the same parser, from PyPI (a dependency there).
     import tomli as tomllib
 
-__all__ = ["AsNumber", "DATA_FILE_SUFFIXES", "DataFile", "IsNumber", "JsonReady", "NONE_TEXT",
-           "ReadDataFile", "TypeName", "UnknownField", "WriteDataFile", "WrongField"]
+__all__ = ["AsNumber", "DATA_FILE_SUFFIXES", "DataFile", "IsNumber", "JsonReady", "JsonText",
+           "NONE_TEXT", "OutputFolder", "OutputPath", "ReadDataFile", "TypeName", "UnknownField",
+           "WriteDataFile", "WriteJsonFile", "WriteTextFile", "WrongField"]
 
 #: The endings of data files.
 DATA_FILE_SUFFIXES = (".toml", ".yaml", ".yml")
@@ -149,15 +164,121 @@ class DataFile:
 
 
 def JsonReady(value: object) -> object:
-    """``value`` for ``json.dumps``, recursively: mappings with string keys, tuples as lists,
-    numpy scalars as Python numbers; anything else as it is (NaN stays NaN)."""
+    """``value`` as strict JSON data, recursively: mappings with string keys, tuples and numpy
+    arrays as lists, numpy scalars as Python numbers, paths as strings, and every number that
+    is not finite (NaN, ±inf) as None (JSON's null: see the module docstring); anything else
+    as it is."""
     if isinstance(value, dict):
         return {str(k): JsonReady(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
         return [JsonReady(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return JsonReady(value.tolist())
     if isinstance(value, np.generic):
-        return value.item()
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, os.PathLike):
+        return os.fspath(value)
     return value
+
+
+def JsonText(value: object, *, indent: int | None = None, sort_keys: bool = False,
+             separators: tuple[str, str] | None = None) -> str:
+    """Strict JSON text of ``value`` (:func:`JsonReady` first: no NaN or Infinity, which
+    strict parsers refuse; ``json.dumps``'s formatting arguments)."""
+    return json.dumps(JsonReady(value), allow_nan=False, indent=indent, sort_keys=sort_keys,
+                      separators=separators)
+
+
+def WriteJsonFile(path: str | os.PathLike[str], value: object, what: str,
+                  indent: int | None = 2) -> Path:
+    """Writes ``value`` as strict JSON (:func:`JsonText`, one trailing newline) to ``path``
+    (:func:`WriteTextFile`); ``what`` names the file in errors. Returns the path."""
+    return WriteTextFile(path, JsonText(value, indent=indent) + "\n", what)
+
+
+# ---- output paths ----------------------------------------------------------------------------
+
+def _Reason(err: OSError) -> str:
+    return err.strerror or type(err).__name__
+
+
+def OutputPath(path: str | os.PathLike[str], what: str) -> Path:
+    """``path`` (``~`` expanded) ready to be written as a file: its folder created where
+    missing. ``what`` names the file in errors (e.g. ``"CSV file"``).
+
+    Raises:
+        ValueError: naming the path: it is a folder; a folder on the way is a file; its
+            folder cannot be created or is not writable; the file exists and is not
+            writable.
+    """
+    if not isinstance(path, (str, os.PathLike)) or not os.fspath(path):
+        raise ValueError(f"{what}: expected a file name (a non-empty string or path); got "
+                         f"{path!r}")
+    file = Path(path).expanduser()
+    if file.is_dir():
+        raise ValueError(f"{what} {file} is a folder; expected a file name in it (e.g. "
+                         f"{file / ('name' + (file.suffix or ''))})")
+    folder = file.parent
+    for ancestor in (folder, *folder.parents):
+        if ancestor.exists() or ancestor.is_symlink():
+            if not ancestor.is_dir():
+                raise ValueError(f"{what} {file}: {ancestor} is a file, not a folder")
+            break
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise ValueError(f"{what} {file}: cannot create its folder {folder}: "
+                         f"{_Reason(err)}") from None
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise ValueError(f"{what} {file}: the folder {folder} is not writable")
+    if file.exists() and not os.access(file, os.W_OK):
+        raise ValueError(f"{what} {file} exists and is not writable")
+    return file
+
+
+def OutputFolder(path: str | os.PathLike[str], what: str) -> Path:
+    """The folder ``path`` (``~`` expanded), created with its parents where missing, ready for
+    files to be written in it; ``what`` names it in errors (e.g. ``"results folder"``).
+
+    Raises:
+        ValueError: naming the path: it (or a folder on the way) is a file, or it cannot be
+            created or written to.
+    """
+    if not isinstance(path, (str, os.PathLike)) or not os.fspath(path):
+        raise ValueError(f"{what}: expected a folder name (a non-empty string or path); got "
+                         f"{path!r}")
+    folder = Path(path).expanduser()
+    for ancestor in (folder, *folder.parents):
+        if ancestor.exists() or ancestor.is_symlink():
+            if not ancestor.is_dir():
+                where = "is a file" if ancestor == folder else f"is inside the file {ancestor}"
+                raise ValueError(f"{what} {folder} {where}, not a folder")
+            break
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise ValueError(f"{what} {folder}: cannot create it: {_Reason(err)}") from None
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise ValueError(f"{what} {folder} is not writable")
+    return folder
+
+
+def WriteTextFile(path: str | os.PathLike[str], text: str, what: str) -> Path:
+    """Writes ``text`` to ``path`` (UTF-8; checked first by :func:`OutputPath`); returns the
+    path.
+
+    Raises:
+        ValueError: as :func:`OutputPath`, or the write itself failed (naming the path and the
+            reason, e.g. a read-only file system or a full disk).
+    """
+    file = OutputPath(path, what)
+    try:
+        file.write_text(text, encoding="utf-8")
+    except OSError as err:
+        raise ValueError(f"{what} {file}: cannot be written: {_Reason(err)}") from None
+    return file
 
 
 def _OneLine(message) -> str:
@@ -221,8 +342,13 @@ def _TomlTable(data: dict, prefix: str, lines: list):
 def WriteDataFile(path: str | os.PathLike[str], data: dict[str, Any], what: str,
                   header: str = "") -> Path:
     """Writes ``data`` (a mapping of plain values) as TOML or YAML, by ``path``'s ending, with
-    ``header`` as comment lines at the top; returns the path."""
-    file = Path(path)
+    ``header`` as comment lines at the top; returns the path.
+
+    Raises:
+        ValueError: another ending, a value that is not plain data (or not finite), or a path
+            that cannot be written (:func:`OutputPath`).
+    """
+    file = Path(path).expanduser()
     suffix = file.suffix.lower()
     if suffix not in DATA_FILE_SUFFIXES:
         raise ValueError(f"{what} {file}: unknown format {suffix!r}; expected .toml, .yaml or "
@@ -237,6 +363,4 @@ def WriteDataFile(path: str | os.PathLike[str], data: dict[str, Any], what: str,
         import yaml
 
         text = yaml.safe_dump(plain, sort_keys=False, default_flow_style=None, width=100)
-    file.parent.mkdir(parents=True, exist_ok=True)
-    file.write_text(comments + text)
-    return file
+    return WriteTextFile(file, comments + text, what)

@@ -56,7 +56,7 @@ from pydrake.trajectories import PiecewisePolynomial, Trajectory
 from mm_drake.codegen import Cached, Trace
 from mm_drake.kinematics.scalar import FLOAT, TRACE
 from mm_drake.kinematics.so3 import ExpSO3, LogSO3
-from mm_drake.validation import FiniteVector, Positive, RealNumber
+from mm_drake.validation import FiniteArray, FiniteVector, Positive, RealNumber
 
 if TYPE_CHECKING:
     from collections.abc import Callable, Sequence
@@ -108,8 +108,17 @@ def _EndTime(owner, t0, duration):
     return t0 + Positive("duration", duration, "s", owner=owner)
 
 
+def _Flag(owner, name, value):
+    """A boolean option: True or False (numpy's too), not a string or a number that would read
+    as one (``hold="false"`` is True to Python)."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{owner}: {name} must be True or False; got {value!r}")
+    return bool(value)
+
+
 def _PlanarDim(owner, dim):
-    if isinstance(dim, bool) or dim not in (2, 3):
+    if isinstance(dim, (bool, np.bool_)) or not isinstance(dim, (int, np.integer)) or (
+            dim not in (2, 3)):
         raise ValueError(f"{owner}: dim must be 2 (x, y) or 3 (x, y, yaw); got {dim!r}")
     return int(dim)
 
@@ -165,7 +174,7 @@ class DesiredTrajectory(Trajectory):
         self._rows = int(rows)
         self._start = float(start_time)
         self._end = float(end_time)
-        self._hold = bool(hold)
+        self._hold = _Flag(type(self).__name__, "hold", hold)
         self._order = 0  # Derivative-order offset, for MakeDerivative.
         self._description = description
         self._held_values = {}  # Boundary time -> r_d there (a cache; see _eval3).
@@ -625,13 +634,8 @@ class Waypoints(DesiredTrajectory):
                 f"{owner}: times must be strictly increasing; got times[{i}] = {times[i]!r} "
                 f"then times[{i + 1}] = {times[i + 1]!r}"
             )
-        try:
-            points = np.array(points, dtype=float)
-        except (TypeError, ValueError):
-            raise ValueError(
-                f"{owner}: points must be an (N, p) array of real numbers, one row per time "
-                f"(N = {times.size}); got {points!r}"
-            ) from None
+        points = FiniteArray("points", points, owner=owner, expected=(
+            f"an (N, p) array, one row per time (N = {times.size}),"))
         if points.ndim == 1:
             points = points.reshape(-1, 1)
         if points.ndim != 2 or points.shape[0] != times.size or points.shape[1] == 0:
@@ -642,8 +646,6 @@ class Waypoints(DesiredTrajectory):
                 f"{owner}: points must have shape (N, p) = ({times.size}, p), one row per "
                 f"time; got shape {points.shape}{hint}"
             )
-        if not np.all(np.isfinite(points)):
-            raise ValueError(f"{owner}: points must be finite; got {points.tolist()}")
         p = points.shape[1]
         zero = np.zeros(p)
         pp = PiecewisePolynomial.CubicWithContinuousSecondDerivatives(times, points.T, zero, zero)
@@ -701,21 +703,31 @@ class Constant(DesiredTrajectory):
 
 def RotationArgument(owner: str, name: str, value: object) -> np.ndarray:
     """A 3 × 3 rotation matrix (float array) from a RotationMatrix, a RollPitchYaw or a 3 × 3
-    array (orthonormal with determinant 1 to 1e-6; projected to the nearest rotation): how the
-    pose trajectories take their orientations.
+    array (orthonormal with determinant 1 to 1e-6; an array is projected to the nearest
+    rotation, a Drake rotation taken as it is): how the pose trajectories take their
+    orientations. Drake's own objects are checked too (finite, orthonormal): its release builds
+    do not check them on construction.
 
     Raises:
-        ValueError: ``value`` is none of these, naming ``owner`` and ``name``.
+        ValueError: ``value`` is none of these, or not finite, naming ``owner`` and ``name``.
     """
-    if isinstance(value, RotationMatrix):
-        return value.matrix().copy()
+    # Drake's release builds check neither a RotationMatrix nor a RollPitchYaw on
+    # construction: a NaN or a non-orthonormal matrix in one is refused here, as in an array.
+    drake_rotation = isinstance(value, (RotationMatrix, RollPitchYaw))
     if isinstance(value, RollPitchYaw):
-        return value.ToRotationMatrix().matrix().copy()
+        angles = value.vector()
+        if not np.all(np.isfinite(angles)):
+            raise ValueError(f"{owner}: {name} must be finite; got the roll-pitch-yaw angles "
+                             f"{angles.tolist()} rad")
+        value = value.ToRotationMatrix()
     try:
-        M = np.array(value, dtype=float)
-    except (TypeError, ValueError):
+        M = np.array(value.matrix() if isinstance(value, RotationMatrix) else value,
+                     dtype=float)
+    except (TypeError, ValueError, OverflowError):
         M = None
-    if M is None or M.shape != (3, 3) or not np.all(np.isfinite(M)):
+    if M is not None and M.shape == (3, 3) and not np.all(np.isfinite(M)):
+        raise ValueError(f"{owner}: {name} must be a finite rotation; got {M.tolist()}")
+    if M is None or M.shape != (3, 3):
         raise ValueError(
             f"{owner}: {name} must be a rotation: a pydrake RotationMatrix, a RollPitchYaw or a "
             f"3 x 3 rotation matrix (rows); got {value!r}")
@@ -725,13 +737,18 @@ def RotationArgument(owner: str, name: str, value: object) -> np.ndarray:
             f"{owner}: {name} must be a rotation matrix (orthonormal, determinant +1, to "
             f"{_ROTATION_TOLERANCE:g}); got {M.tolist()} (|M Mᵀ − I| = {off:.3g}, det = "
             f"{np.linalg.det(M):.6g})")
+    if drake_rotation:  # a valid Drake rotation is taken as it is, bit for bit
+        return M
     return RotationMatrix.ProjectToRotationMatrix(M).matrix().copy()
 
 
 def _Pose(owner, name, value):
     """(p, R) from a RigidTransform or a pair (position (3), rotation)."""
     if isinstance(value, RigidTransform):
-        return value.translation().copy(), value.rotation().matrix().copy()
+        # Drake's release builds do not check a RigidTransform's numbers: checked here.
+        position, rotation = value.translation(), value.rotation()
+        return (np.array(_Vector(owner, f"{name}'s position (m)", position, size=3)),
+                RotationArgument(owner, f"{name}'s rotation", rotation))
     try:
         position, rotation = value
     except (TypeError, ValueError):
@@ -871,7 +888,7 @@ class PoseCircle(PoseTrajectory):
         period = Positive("period", period, "s", owner=owner)
         R0 = (np.eye(3) if orientation is None else
               RotationArgument(owner, "orientation", orientation))
-        if heading not in ("tangent", "constant"):
+        if not isinstance(heading, str) or heading not in ("tangent", "constant"):
             raise ValueError(f"{owner}: heading must be 'tangent' or 'constant'; got {heading!r}")
         tilt = RealNumber("tilt", tilt, "rad", owner=owner)
         tilt_cycles = Positive("tilt_cycles", tilt_cycles, "nods per lap", owner=owner)

@@ -116,10 +116,10 @@ def test_json_ready_values():
 
     value = {1: (np.float64(0.5), [np.int64(2), np.bool_(True)]), "x": math.nan, "s": "a"}
     ready = JsonReady(value)
-    assert ready == {"1": [0.5, [2, True]], "x": ready["x"], "s": "a"}
+    assert ready == {"1": [0.5, [2, True]], "x": None, "s": "a"}
     assert type(ready["1"][1][0]) is int and type(ready["1"][1][1]) is bool
-    assert math.isnan(ready["x"])
-    assert json.dumps(ready) == '{"1": [0.5, [2, true]], "x": NaN, "s": "a"}'
+    # Strict JSON: no NaN token (strict parsers refuse it); a number that is not finite is null.
+    assert json.dumps(ready, allow_nan=False) == '{"1": [0.5, [2, true]], "x": null, "s": "a"}'
 
 
 def test_yaml_exponents_without_a_point_are_numbers(tmp_path):

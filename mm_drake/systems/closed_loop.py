@@ -18,7 +18,6 @@ Units are SI (m, rad, s, N, N m).
 from __future__ import annotations
 
 import csv
-import json
 import os
 import time
 from collections.abc import Callable
@@ -482,22 +481,43 @@ class SimulationResult:
         return arrays
 
     def SaveNpz(self, path: str | os.PathLike[str]) -> Path:
-        """Writes every array and the stats (as 0-d arrays named ``stats_<key>``, strings
-        included) to a compressed ``.npz``, and the limit report as strict JSON text in the 0-d
-        string array ``limits`` (``json.loads(str(np.load(path)["limits"]))``); returns the
-        path."""
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
+        """Writes every array and the stats to a compressed ``.npz`` (``path`` must end in
+        ``.npz``, which numpy would otherwise add), readable by ``np.load`` without pickles:
+        the stats as strict JSON text in the 0-d string array ``stats``
+        (``json.loads(str(np.load(path)["stats"]))``; a value that is None or not finite is
+        null) and each stat that is not None as a 0-d array ``stats_<key>``; the names and
+        units as ``names_<key>``, ``units_<key>``; the limit report as strict JSON text in
+        ``limits``. Returns the path.
+
+        Raises:
+            ValueError: another ending, or a path that cannot be written (a folder, an
+                unwritable place: the message names the path).
+        """
+        from mm_drake.files import JsonText, OutputPath
+
+        path = Path(path).expanduser()
+        if path.suffix.lower() != ".npz" and not path.is_dir():  # a folder: OutputPath says so
+            raise ValueError(f"SaveNpz: {path}: expected a file name ending in .npz; got the "
+                             f"ending {path.suffix!r}")
+        path = OutputPath(path, "npz file")
         data = dict(self.Arrays())
         if self.limits is not None:
-            data["limits"] = np.asarray(json.dumps(self.limits.AsDict(), allow_nan=False))
-        for key, value in self.stats.items():
-            data[f"stats_{key}"] = np.asarray(value)
-        for key, value in self.names.items():
-            data[f"names_{key}"] = np.asarray(value)
-        for key, value in self.units.items():
-            data[f"units_{key}"] = np.asarray(value)
-        np.savez_compressed(path, **data)
+            data["limits"] = np.asarray(JsonText(self.limits.AsDict()))
+        data["stats"] = np.asarray(JsonText(self.stats))
+        for prefix, values in (("stats", self.stats), ("names", self.names),
+                               ("units", self.units)):
+            for key, value in values.items():
+                if value is None:
+                    continue
+                array = np.asarray(value)
+                if array.dtype.kind != "O":  # np.load reads no object arrays without pickles
+                    data[f"{prefix}_{key}"] = array
+        try:
+            with path.open("wb") as f:
+                np.savez_compressed(f, **data)
+        except OSError as err:
+            raise ValueError(f"npz file {path}: cannot be written: "
+                             f"{err.strerror or type(err).__name__}") from None
         return path
 
     def SaveCsv(self, path: str | os.PathLike[str]) -> Path:
@@ -505,9 +525,15 @@ class SimulationResult:
         column names and units (``t [s]``, ``q_x [m]``, ``q_phi [rad]``, ``eta_v [m/s]``,
         ``tau_v [N]``, ``lambda_lateral [N]``, ``posture_error_phi_E [rad]``,
         ``manipulability [m]``; the units from ``units``, ``[?]`` where a result carries
-        none); returns the path."""
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
+        none); returns the path.
+
+        Raises:
+            ValueError: a path that cannot be written (a folder, a parent that is a file, an
+                unwritable place: the message names the path).
+        """
+        from mm_drake.files import OutputPath
+
+        path = OutputPath(path, "CSV file")
 
         def Header(name, unit):
             return f"{name} [{unit if unit else '?'}]"
@@ -525,11 +551,15 @@ class SimulationResult:
             units = units or [None] * array.shape[1]
             for j in range(array.shape[1]):
                 columns.append((Header(f"{key}_{labels[j]}", units[j]), array[:, j]))
-        with path.open("w", newline="") as f:
-            writer = csv.writer(f)
-            writer.writerow([name for name, _ in columns])
-            for i in range(len(self.times)):
-                writer.writerow([f"{col[i]:.17g}" for _, col in columns])
+        try:
+            with path.open("w", newline="") as f:
+                writer = csv.writer(f)
+                writer.writerow([name for name, _ in columns])
+                for i in range(len(self.times)):
+                    writer.writerow([f"{col[i]:.17g}" for _, col in columns])
+        except OSError as err:
+            raise ValueError(f"CSV file {path}: cannot be written: "
+                             f"{err.strerror or type(err).__name__}") from None
         return path
 
 
