@@ -51,7 +51,6 @@ from __future__ import annotations
 
 import hashlib
 import itertools
-import json
 import math
 import os
 from dataclasses import dataclass, field, fields, replace
@@ -69,7 +68,7 @@ from mm_drake.files import (
     AsNumber,
     DataFile,
     IsNumber,
-    JsonReady,
+    JsonText,
     UnknownField,
     WriteDataFile,
     WrongField,
@@ -78,9 +77,16 @@ from mm_drake.scenarios.scenario import (
     Scenario,
     ScenarioFromDict,
 )
+from mm_drake.validation import CheckedKeywords
 
 __all__ = ["Budget", "CAMPAIGN_FIELDS", "Campaign", "Criteria", "EXTRA_METRICS",
-           "LoadCampaign", "RunTask"]
+           "LoadCampaign", "MAX_RUNS", "RunTask"]
+
+#: The most runs a campaign may have (grid points x samples). Runs are made one at a time as
+#: they are sent to the workers and the results stream to a file, so memory does not grow with
+#: this number; the limit keeps a typo (``samples = 4000000000``) from starting a campaign that
+#: no machine finishes (10⁹ runs of ~1 s are 30 years of one core, 11 days of 1000 cores).
+MAX_RUNS = 10**9
 
 #: Metrics a campaign may add to every run's record (``metrics = [...]``): name -> what.
 EXTRA_METRICS = {
@@ -108,6 +114,7 @@ def _OptionalPositive(name, value, unit, owner, integer=False):
     return float(AsNumber(value))
 
 
+@CheckedKeywords
 @dataclass(frozen=True)
 class Criteria:
     """What a successful run is. A run succeeds when it ends without failure and:
@@ -175,6 +182,7 @@ def _OptionalNonNegative(name, value, unit, owner):
 DEFAULT_MAX_DERIVATIVE_EVALUATIONS = 500_000
 
 
+@CheckedKeywords
 @dataclass(frozen=True)
 class Budget:
     """What one run may use before it is stopped and recorded as failed (kind ``"budget"``):
@@ -194,6 +202,7 @@ class Budget:
             "max_wall_time", self.max_wall_time, "s", "budget"))
 
 
+@CheckedKeywords
 @dataclass(frozen=True)
 class RunTask:
     """One run of a campaign, as sent to a worker: plain data (it pickles)."""
@@ -207,6 +216,7 @@ class RunTask:
     metrics: tuple = ()
 
 
+@CheckedKeywords
 @dataclass(frozen=True)
 class Campaign:
     """A scenario and distributions over its fields (see the module docstring).
@@ -245,6 +255,15 @@ class Campaign:
             except ValueError as err:
                 raise ValueError(f"campaign: vary {path!r}: {err}") from None
         object.__setattr__(self, "vary", vary)
+        sizes = self._GridSizes()
+        runs = self.samples * math.prod(sizes)
+        if runs > MAX_RUNS:
+            grid = " x ".join(str(n) for n in sizes)
+            raise ValueError(
+                f"campaign: {runs:.3g} runs (samples {self.samples}"
+                f"{f' x grid points {grid}' if sizes else ''}) is more than MAX_RUNS = "
+                f"{MAX_RUNS:.0e}; lower samples or the grids' sizes, or split the study into "
+                "several campaigns")
         metrics = tuple(self.metrics)
         for name in metrics:
             if name not in EXTRA_METRICS:
@@ -272,17 +291,27 @@ class Campaign:
         return [path for path, d in self.vary.items() if isinstance(d, Grid)]
 
     def GridPoints(self) -> list:
-        """The grid points: dicts path -> value, the last grid varying fastest."""
+        """The grid points: dicts path -> value, the last grid varying fastest (a list of
+        every point: see :meth:`GridPoint` for one)."""
         grids = [(path, d.values) for path, d in self.vary.items() if isinstance(d, Grid)]
         return [dict(zip([p for p, _ in grids], point))
                 for point in itertools.product(*[values for _, values in grids])]
 
+    def GridPoint(self, point: int) -> dict:
+        """Grid point number ``point`` (path -> value; the order of :meth:`GridPoints`, the
+        last grid varying fastest), computed alone."""
+        grids = [(path, d.values) for path, d in self.vary.items() if isinstance(d, Grid)]
+        values = {}
+        for path, grid_values in reversed(grids):
+            point, k = divmod(point, len(grid_values))
+            values[path] = grid_values[k]
+        return {path: values[path] for path, _ in grids}
+
+    def _GridSizes(self) -> list:
+        return [len(d.values) for d in self.vary.values() if isinstance(d, Grid)]
+
     def __len__(self) -> int:
-        count = self.samples
-        for distribution in self.vary.values():
-            if isinstance(distribution, Grid):
-                count *= len(distribution.values)
-        return count
+        return self.samples * math.prod(self._GridSizes())
 
     def Parameters(self, index: int) -> dict:
         """The varied fields' values of run ``index`` (path -> value, in the order of
@@ -292,7 +321,7 @@ class Campaign:
         if isinstance(index, bool) or not isinstance(index, int) or not 0 <= index < len(self):
             raise ValueError(f"campaign {self.name!r}: run index must be in [0, {len(self)}); "
                              f"got {index!r}")
-        grid_point = self.GridPoints()[index // self.samples]
+        grid_point = self.GridPoint(index // self.samples)
         generator = RandomGenerator(RunSeed(self.seed, index))
         values = {}
         for path, distribution in self.vary.items():
@@ -337,7 +366,7 @@ class Campaign:
     def Fingerprint(self) -> str:
         """SHA-256 of the campaign's canonical JSON: two campaigns with the same fingerprint
         make the same runs (a results folder is resumed only by its own campaign)."""
-        text = json.dumps(JsonReady(self.AsData()), sort_keys=True, separators=(",", ":"))
+        text = JsonText(self.AsData(), sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(text.encode()).hexdigest()
 
     def Save(self, path: str | os.PathLike[str]) -> Path:
@@ -347,7 +376,8 @@ class Campaign:
                              header=f"campaign {self.name!r}: {len(self)} runs")
 
     def Replace(self, **changes) -> Campaign:
-        """A copy with fields replaced (``dataclasses.replace``)."""
+        """A copy with fields replaced (``dataclasses.replace``; an unknown field is an
+        :class:`~mm_drake.validation.UnknownArgumentError` listing the fields)."""
         return replace(self, **changes)
 
 

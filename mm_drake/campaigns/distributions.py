@@ -362,7 +362,12 @@ def SetField(data: dict, path: str, value: object) -> dict:
             raise ValueError(f"field {_PathText(parts[:depth])!r} is {TypeName(node)}, not a "
                              f"table: {path!r} cannot name a key in it")
         elif depth == 0 and part not in node:
-            raise ValueError(f"unknown field {part!r} in {path!r}")
+            import difflib
+
+            close = difflib.get_close_matches(part, list(node), n=3)
+            hint = f"did you mean {close}? " if close else ""
+            raise ValueError(f"unknown field {part!r} in {path!r}; {hint}the scenario's fields "
+                             f"are {list(node)}")
         elif not last and part not in node:
             raise ValueError(f"{where!r} is not set in the base scenario, so {path!r} cannot "
                              "name an entry of it")

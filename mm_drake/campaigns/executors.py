@@ -22,13 +22,21 @@ workers. The results do not depend on the executor: each run depends only on its
   (every worker machine needs this package installed, ``pip install 'mm_drake[cluster]'``) and
   run ``mm-drake campaign CONFIG --scheduler tcp://HOST:8786``. The scheduler reruns a task
   whose worker died on another worker (up to its ``distributed.scheduler.allowed-failures``,
-  3 by default; then the run is recorded as ``"worker_lost"``).
+  3 by default; then the run is recorded as ``"worker_lost"``). An address where nothing
+  listens fails at once, before the campaign starts (a TCP connection is tried first, within
+  :data:`CONNECT_TIMEOUT`), with the address and the reason.
+
+Every executor takes the tasks one at a time as workers become free (at most
+:data:`MAX_IN_FLIGHT` submitted ahead on a Dask cluster), so a campaign of millions of runs never
+holds all of them in memory.
 """
 
 from __future__ import annotations
 
+import collections
 import logging
 import os
+import socket
 import uuid
 from collections.abc import Callable, Iterable, Iterator
 from typing import TYPE_CHECKING
@@ -47,6 +55,14 @@ DEFAULT_RETRIES = 2
 #: Drake's C++ diagram hold each other; measured with drake 1.51 for the paper's robot): 500
 #: runs leave a worker some 250 MB larger, and a new process costs about a second.
 DEFAULT_RUNS_PER_WORKER = 500
+#: Seconds a TCP connection to a Dask scheduler's address may take before the address is refused
+#: (a scheduler on a network answers within milliseconds; Dask's own default waits 30 s).
+CONNECT_TIMEOUT = 3.0
+#: Seconds the Dask client may then take to greet the scheduler (beyond the TCP connection).
+CLIENT_TIMEOUT = 10.0
+#: Runs a DaskExecutor submits ahead of those finished: enough to keep a cluster of hundreds of
+#: workers busy, few enough that a campaign of millions of runs keeps only these in memory.
+MAX_IN_FLIGHT = 1000
 
 
 def _WorkerLost(task, message) -> dict:
@@ -89,9 +105,9 @@ class SequentialExecutor(Executor):
             yield task, function(task)
 
 
-def _CheckWorkers(workers, what):
+def _CheckWorkers(workers, what, name="workers"):
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise ValueError(f"{what}: workers must be a whole number >= 1; got {workers!r}")
+        raise ValueError(f"{what}: {name} must be a whole number >= 1; got {workers!r}")
     return workers
 
 
@@ -156,7 +172,7 @@ class ProcessExecutor(Executor):
                              f"{retries!r}")
         self.retries = retries
         if runs_per_worker is not None:
-            _CheckWorkers(runs_per_worker, "ProcessExecutor runs_per_worker")
+            _CheckWorkers(runs_per_worker, "ProcessExecutor", "runs_per_worker")
         self.runs_per_worker = runs_per_worker
         self.description = f"{workers} local worker process{'es' if workers > 1 else ''}"
 
@@ -166,12 +182,12 @@ class ProcessExecutor(Executor):
         from multiprocessing.connection import wait
 
         context = get_context("spawn")
-        queue = list(tasks)[::-1]  # popped from the end: in index order
+        queue = _Lookahead(tasks)  # taken one at a time, in the order given
         attempts = {}
-        workers = [_Worker(context, function) for _ in range(min(self.workers, len(queue)))]
+        workers = [_Worker(context, function) for _ in range(queue.Count(self.workers))]
         try:
             def Feed(worker):
-                worker.task = queue.pop() if queue else None
+                worker.task = queue.Next()
                 if worker.task is not None:
                     try:
                         worker.connection.send(worker.task)
@@ -196,7 +212,7 @@ class ProcessExecutor(Executor):
                         else:
                             worker.runs += 1
                             if self.runs_per_worker and worker.runs >= self.runs_per_worker \
-                                    and queue:
+                                    and queue.More():
                                 worker.task = None
                                 worker.Stop()  # a fresh process: see DEFAULT_RUNS_PER_WORKER
                                 worker = workers[index] = _Worker(context, function)
@@ -224,6 +240,37 @@ class ProcessExecutor(Executor):
                 worker.Stop()
 
 
+class _Lookahead:
+    """An iterator of tasks taken one at a time, with a look at the next few (a small buffer,
+    never the whole iterator)."""
+
+    def __init__(self, tasks):
+        self._tasks = iter(tasks)
+        self._buffer = collections.deque()
+
+    def _Fill(self, count):
+        while len(self._buffer) < count:
+            task = next(self._tasks, None)
+            if task is None:
+                return
+            self._buffer.append(task)
+
+    def More(self) -> bool:
+        """Whether another task follows."""
+        self._Fill(1)
+        return bool(self._buffer)
+
+    def Next(self):
+        """The next task, or None after the last."""
+        self._Fill(1)
+        return self._buffer.popleft() if self._buffer else None
+
+    def Count(self, most: int) -> int:
+        """min(most, the tasks left), looking at no more than ``most`` of them."""
+        self._Fill(most)
+        return min(most, len(self._buffer))
+
+
 def _Failed(task, message) -> dict:
     record = _WorkerLost(task, message)
     record["failure"]["kind"] = "exception"
@@ -231,21 +278,118 @@ def _Failed(task, message) -> dict:
     return record
 
 
+#: The one message known to follow a LocalCluster's normal shutdown: a worker whose heartbeat
+#: was in flight when the scheduler closed logs it, with a traceback of ~30 lines (dask
+#: distributed's worker.py, ``Worker.heartbeat``; seen under load, ~1 shutdown in 10).
+_SHUTDOWN_HEARTBEAT_MESSAGE = "Failed to communicate with scheduler during heartbeat"
+
+
+class _DropShutdownHeartbeat(logging.Filter):
+    """Drops :data:`_SHUTDOWN_HEARTBEAT_MESSAGE`, nothing else (installed in each worker
+    process just before its cluster shuts down)."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return not str(record.msg).startswith(_SHUTDOWN_HEARTBEAT_MESSAGE)
+
+
+def _QuietShutdownHeartbeat() -> None:
+    """Runs in a worker process (``Client.run``): its logger stops printing the heartbeat
+    failure of a scheduler that is shutting down."""
+    logger = logging.getLogger("distributed.worker")
+    if not any(isinstance(f, _DropShutdownHeartbeat) for f in logger.filters):
+        logger.addFilter(_DropShutdownHeartbeat())
+
+
+def _CheckSchedulerAddress(address: object) -> str:
+    """``address`` checked before Dask is asked to connect: a string Dask parses and, for the
+    TCP-based protocols, a host that resolves and a port where something accepts a TCP
+    connection within :data:`CONNECT_TIMEOUT` (Dask's own client would retry for its whole
+    timeout)."""
+    from distributed.comm.addressing import parse_address, parse_host_port
+
+    hint = "(start it with 'dask scheduler' and workers with 'dask worker ADDRESS')"
+    if not isinstance(address, str) or not address.strip():
+        raise ValueError(f"DaskExecutor: the scheduler's address must be a string such as "
+                         f"'tcp://host:8786'; got {address!r}")
+    address = address.strip()
+    try:
+        scheme, location = parse_address(address)
+    except ValueError as err:
+        raise ValueError(f"DaskExecutor: {address!r} is not a scheduler address such as "
+                         f"'tcp://host:8786': {err}") from None
+    from distributed.comm.registry import backends
+
+    if scheme not in backends:
+        raise ValueError(f"DaskExecutor: {address!r} is not a scheduler address such as "
+                         f"'tcp://host:8786': unknown protocol {scheme!r}; Dask's are "
+                         f"{sorted(backends)}")
+    if scheme not in ("tcp", "tls", "ws", "wss"):
+        return address  # inproc://, ucx://: no TCP port to try
+    try:
+        host, port = parse_host_port(location, default_port=8786)
+        port = int(port)
+    except ValueError as err:
+        raise ValueError(f"DaskExecutor: {address!r} is not a scheduler address such as "
+                         f"'tcp://host:8786': {err}") from None
+    if not 0 < port < 65536:
+        raise ValueError(f"DaskExecutor: {address!r}: the port must be in 1..65535; got {port}")
+    try:
+        with socket.create_connection((host, port), timeout=CONNECT_TIMEOUT) as probe:
+            if scheme == "tcp":
+                # A Dask scheduler greets first (its side of the handshake); a web server (a
+                # dashboard) or a proxy waits for a request, and Dask's client would then
+                # wait past its own timeout.
+                try:
+                    greeting = probe.recv(8)
+                except (socket.timeout, TimeoutError):
+                    greeting = None
+                if not greeting:
+                    silence = ("closed the connection" if greeting == b"" else
+                               f"said nothing within {CONNECT_TIMEOUT:g} s")
+                    raise ValueError(
+                        f"cannot connect to the Dask scheduler at {address!r}: {host}:{port} "
+                        f"accepts connections but {silence}, which a Dask scheduler does not; "
+                        "is it the scheduler's address (default port 8786, not the "
+                        f"dashboard's 8787)? {hint}")
+    except socket.gaierror as err:
+        raise ValueError(f"cannot connect to the Dask scheduler at {address!r}: the host "
+                         f"{host!r} is not known ({err.strerror}) {hint}") from None
+    except (socket.timeout, TimeoutError):
+        raise ValueError(f"cannot connect to the Dask scheduler at {address!r}: no answer from "
+                         f"{host}:{port} within {CONNECT_TIMEOUT:g} s (a firewall, or a host "
+                         f"that is down) {hint}") from None
+    except OSError as err:
+        reason = err.strerror or type(err).__name__
+        if isinstance(err, ConnectionRefusedError):
+            reason = "nothing listens on that port (connection refused)"
+        raise ValueError(f"cannot connect to the Dask scheduler at {address!r}: {reason} "
+                         f"{hint}") from None
+    return address
+
+
 class DaskExecutor(Executor):
     """A Dask cluster: a new ``LocalCluster`` of ``workers`` single-threaded processes
-    (``address=None``), or the scheduler at ``address`` (``"tcp://host:8786"``), or an existing
-    ``client``."""
+    (``address=None``), or the scheduler at ``address`` (``"tcp://host:8786"``; checked at
+    once, see the module docstring), or an existing ``client``. At most ``max_in_flight``
+    runs are submitted ahead of those finished (:data:`MAX_IN_FLIGHT`)."""
 
     def __init__(self, address: str | None = None, workers: int | None = None,
-                 client: Client | None = None) -> None:
+                 client: Client | None = None, *, max_in_flight: int = MAX_IN_FLIGHT) -> None:
         try:
             from dask.distributed import Client, LocalCluster
         except ImportError:
             raise ValueError("the Dask executor needs dask.distributed: pip install "
                              "'mm_drake[cluster]' (or 'dask[distributed]')") from None
+        self.max_in_flight = _CheckWorkers(max_in_flight, "DaskExecutor", "max_in_flight")
         self._cluster = None
         self._own_client = client is None
         if client is not None:
+            if not isinstance(client, Client):
+                raise ValueError(f"DaskExecutor: client must be a dask.distributed.Client; got "
+                                 f"{type(client).__name__}")
+            if address is not None or workers is not None:
+                raise ValueError("DaskExecutor: give a client, or an address, or workers (a "
+                                 "LocalCluster's size), not several")
             self.client = client
             self.description = f"Dask cluster at {client.scheduler.address}"
         elif address is None:
@@ -260,34 +404,51 @@ class DaskExecutor(Executor):
             if workers is not None:
                 raise ValueError("DaskExecutor: workers sizes a LocalCluster; a cluster at an "
                                  "address has the workers started on its machines")
+            address = _CheckSchedulerAddress(address)
             try:
-                self.client = Client(address, timeout="20s")
-            except (OSError, TimeoutError, ValueError) as err:
-                raise ValueError(f"cannot connect to the Dask scheduler at {address!r}: "
-                                 f"{' '.join(str(err).split())} (start it with 'dask "
-                                 "scheduler' and workers with 'dask worker ADDRESS')") from None
+                self.client = Client(address, timeout=f"{CLIENT_TIMEOUT:g}s")
+            except (Exception, MemoryError) as err:  # noqa: BLE001 - see below
+                # Something answered the TCP connection but not as a scheduler: e.g. a web
+                # server (a scheduler's dashboard, port 8787), whose reply Dask reads as a
+                # frame size (a MemoryError) or never completes (a timeout).
+                raise ValueError(f"cannot connect to the Dask scheduler at {address!r}: it "
+                                 f"accepts connections but did not answer as a Dask scheduler "
+                                 f"within {CLIENT_TIMEOUT:g} s ({type(err).__name__}: "
+                                 f"{' '.join(str(err).split())[:200]}); is it the scheduler's "
+                                 "address (default port 8786, not the dashboard's 8787)?") from None
             self.description = f"Dask cluster at {address}"
 
     def Map(self, function: Callable[[RunTask], dict],
             tasks: Iterable[RunTask]) -> Iterator[tuple[RunTask, dict]]:
         from dask.distributed import as_completed
 
-        tasks = list(tasks)
+        tasks = iter(tasks)
         futures = {}
+        finished = as_completed()
         batch = uuid.uuid4().hex[:12]  # keys unique to this call: no result of another reused
-        for task in tasks:
+
+        def Submit() -> bool:
+            task = next(tasks, None)
+            if task is None:
+                return False
             future = self.client.submit(function, task, key=f"mm-drake-run-{task.index}-{batch}",
                                         pure=False)
             futures[future.key] = (future, task)
+            finished.add(future)
+            return True
+
+        while len(futures) < self.max_in_flight and Submit():
+            pass
         try:
-            for future in as_completed([f for f, _ in futures.values()]):
-                _, task = futures[future.key]
+            for future in finished:
+                _, task = futures.pop(future.key)
                 try:
                     record = future.result()
                 except Exception as err:  # noqa: BLE001 - KilledWorker and the like
                     record = _WorkerLost(task, f"{type(err).__name__}: "
                                                f"{' '.join(str(err).split())}")
                 future.release()
+                Submit()
                 yield task, record
         finally:
             for future, _ in futures.values():
@@ -295,6 +456,13 @@ class DaskExecutor(Executor):
                     future.cancel()
 
     def close(self) -> None:
+        if self._cluster is not None:
+            # The workers of a LocalCluster shut down with its scheduler: quiet the one known
+            # message of that race in each (and nothing else).
+            try:
+                self.client.run(_QuietShutdownHeartbeat)
+            except Exception:  # noqa: BLE001 - a cluster that is already gone has nothing to say
+                pass
         if self._own_client:
             self.client.close()
         if self._cluster is not None:

@@ -29,6 +29,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from mm_drake.campaigns.runner import MANIFEST_NAME, RESULTS_NAME, ReadRecords
+from mm_drake.files import OutputFolder, OutputPath, WriteJsonFile
 
 if TYPE_CHECKING:
     import numpy.typing as npt
@@ -201,6 +202,14 @@ class Results:
         counting as 0) or quantile (failed runs left out) per cell of ``x`` (and ``y``).
         ``value`` is a column's name or an array of one value per run (NaN: none), then
         called ``name``."""
+        if bins is not None and (isinstance(bins, bool) or not isinstance(bins, int)
+                                 or bins < 1):
+            raise ValueError(f"Table: bins must be a whole number >= 1 (or None: a grid's "
+                             f"values, else 8 bins); got {bins!r}")
+        if quantile is not None and (isinstance(quantile, bool) or not isinstance(
+                quantile, (int, float)) or not 0.0 <= quantile <= 1.0):
+            raise ValueError(f"Table: quantile must be a number in [0, 1] (or None: the "
+                             f"mean); got {quantile!r}")
         x_centers, x_edges, ix = self._Axis(x, bins)
         if y is not None:
             y_centers, y_edges, iy = self._Axis(y, bins)
@@ -243,6 +252,8 @@ class Results:
     def Worst(self, metric: str = "tail_position_error", count: int = 10) -> list:
         """The ``count`` worst records: failed runs first (by index), then the runs with the
         largest ``metric``."""
+        if isinstance(count, bool) or not isinstance(count, int) or count < 0:
+            raise ValueError(f"Worst: count must be a whole number >= 0; got {count!r}")
         failed = self.Failed()
         ok = sorted(self.Ok(), key=lambda r: -(_Number(r.get(metric))))
         return (failed + ok)[:count]
@@ -254,7 +265,11 @@ class Results:
         record = self.Record(index)
         if record.get("scenario") is None:
             raise ValueError(f"run {index} has no scenario: {record['failure']['message']}")
-        return Scenario(**record["scenario"])
+        try:
+            return Scenario(**record["scenario"])
+        except TypeError as err:  # fields of another version of mm_drake
+            raise ValueError(f"run {index}'s recorded scenario is not a Scenario of this "
+                             f"version of mm_drake: {err}") from None
 
 
 def _Number(value) -> float:
@@ -270,8 +285,16 @@ def LoadResults(path: str | os.PathLike[str]) -> Results:
     if not results_path.exists():
         raise ValueError(f"no results at {path} (expected {RESULTS_NAME} there)")
     manifest = None
-    if (folder / MANIFEST_NAME).exists():
-        manifest = json.loads((folder / MANIFEST_NAME).read_text())
+    manifest_path = folder / MANIFEST_NAME
+    if manifest_path.exists():
+        try:
+            manifest = json.loads(manifest_path.read_text())
+        except (json.JSONDecodeError, UnicodeDecodeError) as err:
+            raise ValueError(f"{manifest_path}: not a campaign manifest (not JSON: {err})") \
+                from None
+        if not isinstance(manifest, dict):
+            raise ValueError(f"{manifest_path}: not a campaign manifest (a JSON object); got "
+                             f"{type(manifest).__name__}")
     return Results(ReadRecords(results_path), manifest)
 
 
@@ -352,8 +375,7 @@ def SaveFigure(fig: Figure, path: str | os.PathLike[str]) -> Path:
     returns the path."""
     from mm_drake.analysis.plots import SaveFigureDeterministically
 
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    path = OutputPath(path, "figure")
     SaveFigureDeterministically(fig, path, dpi=120)
     return path
 
@@ -373,8 +395,7 @@ def WriteReport(results: Results, out: str | os.PathLike[str], x: str | None = N
     campaign's first two grid fields; histograms of the errors and margins) and the worst runs'
     scenarios (``worst/run_<index>.yaml``, each rerun alone by ``mm-drake simulate --scenario
     FILE``) into ``out``; returns the report."""
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = OutputFolder(out, "report folder")
     files = []
     vary = results.manifest.get("campaign", {}).get("vary", {})
     grids = [path for path, d in vary.items() if "grid" in d]
@@ -389,7 +410,10 @@ def WriteReport(results: Results, out: str | os.PathLike[str], x: str | None = N
     columns = set(results.Columns())
     for name in REPORT_METRICS:
         if name in columns or name == "wall_time":
-            quantiles = results.Quantiles(name)
+            try:
+                quantiles = results.Quantiles(name)
+            except KeyError:  # no run has a wall time (e.g. every worker was lost)
+                continue
             if quantiles:
                 report["metrics"][name] = quantiles
     if x is not None and results.records:
@@ -425,13 +449,5 @@ def WriteReport(results: Results, out: str | os.PathLike[str], x: str | None = N
         report["worst"].append(entry)
     report_path = out / "report.json"
     report["files"] = [str(f) for f in files] + [str(report_path)]
-    report_path.write_text(json.dumps(report, indent=1, default=_JsonDefault) + "\n")
+    WriteJsonFile(report_path, report, "campaign report", indent=1)
     return report
-
-
-def _JsonDefault(value):
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    raise TypeError(f"not JSON: {value!r}")

@@ -8,10 +8,17 @@
   :func:`~mm_drake.campaigns.results.LoadResults` (``LoadResults("out/runs.jsonl")``), or with
   pandas: ``pandas.read_json("out/runs.jsonl", lines=True)``.
 
+Both are strict JSON (:func:`mm_drake.files.JsonText`): a metric that is not finite (NaN, ±inf)
+is written as null.
+
 Nothing is lost: a campaign started again on the same folder reads ``runs.jsonl``, skips the
 runs already there (failed runs included: a failure is a result) and runs only the others; a
 last line cut off by an interruption is dropped (and that run is run again). A folder holding
 another campaign's results is refused (the fingerprints differ) unless ``restart=True``.
+
+The runs are made one at a time, as the executor asks for them, so a campaign of millions of
+runs holds only the runs in flight and the indices of the runs done in memory, never a list of
+every run.
 """
 
 from __future__ import annotations
@@ -19,12 +26,13 @@ from __future__ import annotations
 import json
 import os
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 
 from mm_drake.campaigns.campaign import Campaign, RunTask
 from mm_drake.campaigns.executors import Executor, SequentialExecutor
 from mm_drake.campaigns.metrics import RunOne
+from mm_drake.files import JsonText, OutputFolder, WriteJsonFile
 
 __all__ = ["MANIFEST_NAME", "RESULTS_NAME", "RunCampaign", "ReadRecords"]
 
@@ -54,8 +62,10 @@ def ReadRecords(path: str | os.PathLike[str], repair: bool = False) -> list:
         except json.JSONDecodeError as err:
             raise ValueError(f"results file {path}: line {number} is not a JSON record "
                              f"({err}); the file was changed by hand or another program") from None
-        if not isinstance(record, dict) or "index" not in record:
-            raise ValueError(f"results file {path}: line {number} is not a run's record")
+        if not isinstance(record, dict) or "index" not in record or isinstance(
+                record["index"], bool) or not isinstance(record["index"], int):
+            raise ValueError(f"results file {path}: line {number} is not a run's record (a "
+                             "JSON object with a whole-number \"index\")")
         records.append(record)
     if repair and end < len(data):
         with path.open("r+b") as f:
@@ -70,9 +80,7 @@ def _Manifest(campaign: Campaign) -> dict:
 
 def _PrepareFolder(campaign: Campaign, out: Path, restart: bool) -> list:
     """The folder ready for ``campaign``; returns the records already there."""
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"{out} is a file, not a folder")
-    out.mkdir(parents=True, exist_ok=True)
+    out = OutputFolder(out, "results folder")
     manifest_path, results_path = out / MANIFEST_NAME, out / RESULTS_NAME
     manifest = _Manifest(campaign)
     if restart:
@@ -96,13 +104,47 @@ def _PrepareFolder(campaign: Campaign, out: Path, restart: bool) -> list:
         if results_path.exists() and results_path.stat().st_size:
             raise ValueError(f"{results_path} exists without its {MANIFEST_NAME}: choose "
                              "another folder, or restart (which deletes it)")
-        manifest_path.write_text(json.dumps(manifest, indent=1) + "\n")
+        WriteJsonFile(manifest_path, manifest, "campaign manifest", indent=1)
     records = ReadRecords(results_path, repair=True)
     for record in records:
         if not 0 <= int(record["index"]) < len(campaign):
             raise ValueError(f"{results_path}: run index {record['index']} is not a run of "
                              f"this campaign (0..{len(campaign) - 1})")
     return records
+
+
+def _Wanted(campaign: Campaign, indices: Iterable[int] | None) -> Iterable[int]:
+    """The runs asked for, in increasing order, checked: all (a range: nothing is listed), a
+    range inside the campaign's (kept a range), or any other iterable of run indices."""
+    total = len(campaign)
+    if indices is None:
+        return range(total)
+    if isinstance(indices, range):
+        if indices.step < 0:
+            indices = indices[::-1]
+        if len(indices) and not (0 <= indices[0] and indices[-1] < total):
+            raise ValueError(f"campaign {campaign.name!r}: the runs asked for, {indices}, are "
+                             f"not all runs of this campaign (0..{total - 1})")
+        return indices
+    try:
+        wanted = sorted(set(indices))
+    except TypeError:
+        raise ValueError(f"campaign {campaign.name!r}: indices must be run numbers (whole "
+                         f"numbers in 0..{total - 1}); got {indices!r}") from None
+    bad = [i for i in wanted if isinstance(i, bool) or not isinstance(i, int)
+           or not 0 <= i < total]
+    if bad:
+        raise ValueError(f"campaign {campaign.name!r}: indices must be run numbers (whole "
+                         f"numbers in 0..{total - 1}); got {bad[:5]!r}"
+                         f"{' and more' if len(bad) > 5 else ''}")
+    return wanted
+
+
+def _Todo(campaign: Campaign, wanted: Iterable[int], done: set) -> Iterator[RunTask]:
+    """The tasks of the runs wanted and not done, made one at a time as they are asked for."""
+    for index in wanted:
+        if index not in done:
+            yield campaign.Task(index)
 
 
 def RunCampaign(campaign: Campaign, out: str | os.PathLike[str],
@@ -118,32 +160,46 @@ def RunCampaign(campaign: Campaign, out: str | os.PathLike[str],
             for the first call, which reports the runs already done).
         restart: delete the folder's results and start again.
         run: the function of a run (default :func:`~mm_drake.campaigns.metrics.RunOne`).
-        indices: run only these runs (default: all); the rest stay to be run.
+        indices: run only these runs (default: all; a ``range`` is never listed); the rest
+            stay to be run.
 
     Returns:
         ``{"out": folder, "results": path of runs.jsonl, "ran": runs run now, "skipped": runs
         already done, "total": len(campaign), "wall_time": s}``.
+
+    Raises:
+        ValueError: ``out`` cannot hold the results (a file, not writable, another campaign's
+            results), ``indices`` that are not runs of the campaign, an executor that is not
+            one.
     """
-    out = Path(out)
+    if not isinstance(campaign, Campaign):
+        raise ValueError(f"RunCampaign: campaign must be a Campaign; got "
+                         f"{type(campaign).__name__}")
     executor = executor or SequentialExecutor()
+    if not isinstance(executor, Executor):
+        raise ValueError(f"RunCampaign: executor must be an mm_drake.campaigns Executor "
+                         f"(SequentialExecutor, ProcessExecutor, DaskExecutor); got "
+                         f"{type(executor).__name__}")
+    wanted = _Wanted(campaign, indices)
+    out = OutputFolder(out, "results folder")
     records = _PrepareFolder(campaign, out, restart)
     done = {int(r["index"]) for r in records}
-    wanted = range(len(campaign)) if indices is None else sorted(set(indices))
-    todo = [i for i in wanted if i not in done]
+    skipped = len(records)
+    del records  # only the indices are needed from here on
     total = len(campaign)
     if progress is not None:
         progress(len(done), total, None)
     start = time.perf_counter()
     ran = 0
     results_path = out / RESULTS_NAME
-    tasks = (campaign.Task(i) for i in todo)
+    tasks = _Todo(campaign, wanted, done)
     with results_path.open("a") as f:
         stream = executor.Map(run, tasks)
         try:
             for _, record in stream:
                 if int(record["index"]) in done:  # a rerun of a run already recorded
                     continue
-                f.write(json.dumps(record, allow_nan=True) + "\n")
+                f.write(JsonText(record) + "\n")
                 f.flush()
                 done.add(int(record["index"]))
                 ran += 1
@@ -153,5 +209,5 @@ def RunCampaign(campaign: Campaign, out: str | os.PathLike[str],
             stream.close()
             f.flush()
             os.fsync(f.fileno())
-    return {"out": out, "results": results_path, "ran": ran, "skipped": len(records),
+    return {"out": out, "results": results_path, "ran": ran, "skipped": skipped,
             "total": total, "wall_time": time.perf_counter() - start}
