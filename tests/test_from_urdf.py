@@ -230,6 +230,9 @@ def test_energy_and_constraint_along_a_trajectory(any_robot):
 
 def test_generated_dynamics_equal_the_generic_ones(any_robot):
     for result in V.CheckGeneratedDynamicsAgainstGeneric(any_robot, num=30):
+        if result.skipped is not None:  # lambda of a base without a constraint: none to check
+            assert any_robot.model.num_constraints() == 0 and "lambda" in result.name, result
+            continue
         assert result.passed and result.max_error == 0.0, result
 
 

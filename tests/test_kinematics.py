@@ -73,9 +73,17 @@ def test_modified_convention_preset_equals_urdf_too():
         assert r.max_error < TOL, r
 
 
+def _ConstraintChecked(err, model):
+    """A^T S = 0 holds where the base has a constraint, and is skipped (saying why) where it
+    has none: a check that cannot fail is not counted as a pass."""
+    if model.num_constraints():
+        return err.skipped is None and err.max_error < TOL
+    return err.skipped is not None and "k = 0" in err.skipped and err.passed
+
+
 def test_constraints_annihilated_and_S_full_rank(any_model):
     err, rank = V.CheckConstraintAnnihilation(any_model, num=300)
-    assert err.max_error < TOL, err
+    assert _ConstraintChecked(err, any_model), err
     assert rank.passed, rank
 
 
@@ -362,7 +370,7 @@ def test_other_bases_satisfy_their_constraints():
         assert model.num_constraints() == base.num_constraints()
         assert model.CalcA(np.zeros(n)).shape == (n, base.num_constraints())
         err, rank = V.CheckConstraintAnnihilation(model, num=50)
-        assert err.max_error < TOL and rank.passed
+        assert _ConstraintChecked(err, model) and rank.passed
         # The chain's reference point moves as the base model says: for the differential
         # drive, the axle midpoint (offset metres behind the reference point) moves along
         # the heading only.

@@ -8,6 +8,14 @@ form. The same functions back the test suite, the main job and ``mm-drake verify
 also assert each one directly. Every check takes the robot (or its kinematic model) to check:
 none has a default robot.
 
+A check that does not apply to the robot checked (the paper robot's closed form on another
+robot, the nonholonomic constraint's checks on a base without one) is a row marked skipped, with
+the reason (:attr:`CheckResult.skipped`): it is listed, it does not fail ``verify`` (its
+``passed`` is True), and the table's count of checks passed leaves it out (``16 of 16 checks
+passed; 5 skipped``). The closed-loop checks run, for each robot, a motion that makes sense for
+it: the paper's Figure 2 circle from its Figure 2 start for the paper's robot, and for any other
+robot a small move from a start inside its joint limits (:func:`ClosedLoopCheckState`).
+
 Tolerances (why they are what they are):
 
 - ``TOL_EXACT = 1e-12``: two exact formulas evaluated in double precision on quantities of
@@ -35,6 +43,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "CheckResult",
+    "SkippedCheck",
     "TOL_EXACT",
     "TOL_FD",
     "RandomConfigurations",
@@ -81,9 +90,16 @@ class CheckResult:
     #: "upper": pass if max_error <= tolerance; "lower": the row reports a smallest value
     #: (e.g. a singular value) that must stay >= tolerance.
     bound: str = "upper"
+    #: Why the check did not run on this robot (None: it ran). A skipped row does not fail
+    #: (``passed`` is True) and has no error (``max_error`` NaN, 0 samples).
+    skipped: str | None = None
 
     @property
     def passed(self) -> bool:
+        """True if the check ran and its error is within the tolerance, or it was skipped (it
+        does not apply: see :attr:`skipped`)."""
+        if self.skipped is not None:
+            return True
         if not np.isfinite(self.max_error):
             return False
         if self.bound == "lower":
@@ -91,9 +107,19 @@ class CheckResult:
         return bool(self.max_error <= self.tolerance)
 
     def as_dict(self) -> dict:
+        """The row as strict JSON data (``mm_drake.files.JsonReady``: a largest error that is
+        not finite, e.g. of a skipped check, is None), with ``passed`` and ``skipped``."""
+        from mm_drake.files import JsonReady
+
         out = asdict(self)
         out["passed"] = self.passed
-        return out
+        return JsonReady(out)
+
+
+def SkippedCheck(name: str, reason: str, tolerance: float = TOL_EXACT,
+                 reference: str = "") -> CheckResult:
+    """The row of a check that does not apply to the robot, saying why."""
+    return CheckResult(name, float("nan"), tolerance, 0, reference, skipped=reason)
 
 
 def RandomConfigurations(model: MobileManipulatorModel, num: int, seed: int = 0) -> np.ndarray:
@@ -188,6 +214,16 @@ def CheckAgainstMultibodyPlant(robot: Robot, num: int = 200, seed: int = 3) -> l
     ]
 
 
+#: Why the constraint's checks are skipped on a base without one (an omnidirectional base).
+_NO_CONSTRAINT = "the base has no nonholonomic constraint (k = 0): A(q) has no column"
+
+
+def _IsPaperRobot(robot) -> bool:
+    from mm_drake.robots.pioneer_cyton import PioneerCyton5Dof
+
+    return isinstance(robot, PioneerCyton5Dof)
+
+
 def CheckConstraintAnnihilation(model: MobileManipulatorModel, num: int = 500,
                                 seed: int = 4) -> list[CheckResult]:
     """Aᵀ S = 0 (eq. 3) and S has full column rank m (smallest singular value reported)."""
@@ -200,8 +236,12 @@ def CheckConstraintAnnihilation(model: MobileManipulatorModel, num: int = 500,
         sigma_min = min(sigma_min, np.linalg.svd(S, compute_uv=False)[-1])
     # Full column rank: the smallest singular value over all samples stays >= 1e-6 (for the
     # paper's S, whose columns are orthonormal, it is 1).
+    annihilation = (CheckResult("A^T S = 0 (eq. 3)", err, TOL_EXACT, num, "matrix product")
+                    if model.num_constraints() else
+                    SkippedCheck("A^T S = 0 (eq. 3)", _NO_CONSTRAINT, TOL_EXACT,
+                                 "matrix product"))
     return [
-        CheckResult("A^T S = 0 (eq. 3)", err, TOL_EXACT, num, "matrix product"),
+        annihilation,
         CheckResult("S full column rank: min sigma(S) (lower bound)", sigma_min, 1e-6, num,
                     "SVD", bound="lower"),
     ]
@@ -245,6 +285,10 @@ def CheckBdotEtaAgainstAutoDiff(model: MobileManipulatorModel, num: int = 200,
                        "Drake AutoDiffXd")
 
 
+#: The paper robot's coordinates, the closed form's arguments.
+PAPER_POSITIONS = ("x", "y", "phi", "theta4", "theta5")
+
+
 def PaperClosedFormEndEffector(q: npt.ArrayLike) -> np.ndarray:
     """The paper robot's closed form (README, "Readings chosen"): (x_E, y_E, z_E, φ_E)."""
     import math
@@ -266,6 +310,11 @@ def CheckSymbolicEndEffectorPosition(model: MobileManipulatorModel, num: int = 1
 
     from mm_drake.analysis.printing import SymbolicModel
 
+    names = tuple(model.position_names()[:5])
+    if names != PAPER_POSITIONS:
+        raise ValueError(f"CheckSymbolicEndEffectorPosition: the closed form is the paper "
+                         f"robot's, q = {PAPER_POSITIONS}; this model's q starts {names} (run "
+                         "it on PioneerCyton5Dof().model)")
     terms = SymbolicModel(model)
     x, y, phi, t4, t5 = terms.q[:5]
     closed = [x + 0.150 * cos(phi + t4) + 0.168 * cos(phi + t4 + t5),
@@ -331,6 +380,16 @@ def RunKinematicChecks(robot: Robot, quick: bool = False) -> list[CheckResult]:
             "modified" if robot.convention == "standard" else "standard"),
             wheel_level=robot.wheel_level).model
         results.append(CheckConventionsAgree(model, other, n(200)))
+    else:
+        results += [
+            SkippedCheck("symbolic p_WE(q) = the paper robot's closed form",
+                         f"only the paper's robot (PioneerCyton5Dof) has this closed form; "
+                         f"{type(robot).__name__} is checked against Drake's MultibodyPlant "
+                         "above", reference="closed form (structural + numeric)"),
+            SkippedCheck("standard DH = modified DH (X_WE, J)",
+                         "only the paper's robot is given by DH tables in both conventions",
+                         reference="second DH table"),
+        ]
     return results
 
 
@@ -340,11 +399,17 @@ def FormatChecks(results: Sequence[CheckResult]) -> str:
     lines = [f"{'check':<{width}}  {'largest error':>13}  {'tolerance':>9}  {'samples':>7}  pass",
              "-" * (width + 42)]
     for r in results:
+        if r.skipped is not None:
+            lines.append(f"{r.name:<{width}}  skipped: {r.skipped}")
+            continue
         lines.append(f"{r.name:<{width}}  {r.max_error:>13.3e}  {r.tolerance:>9.1e}  "
                      f"{r.samples:>7d}  {'yes' if r.passed else 'NO'}")
     failed = [r.name for r in results if not r.passed]
+    ran = sum(r.skipped is None for r in results)
     lines.append("-" * (width + 42))
-    lines.append(f"{len(results) - len(failed)} of {len(results)} checks passed"
+    lines.append(f"{ran - len(failed)} of {ran} checks passed"
+                 + (f"; {len(results) - ran} skipped (they do not apply to this robot)"
+                    if ran < len(results) else "")
                  + (f"; FAILED: {', '.join(failed)}" if failed else ""))
     return "\n".join(lines)
 
@@ -459,11 +524,13 @@ def CheckEnergyAndConstraintAlongTrajectory(robot: Robot, dynamics: ReducedDynam
         constraint = max(float(np.max(np.abs(model.CalcA(x[:n, i]).T
                                              @ model.CalcQdot(x[:n, i], x[n:, i]))))
                          for i in range(len(times)))
+    name = f"A^T qdot = 0 along the trajectory, {duration:g} s"
     return [
         CheckResult(f"energy conserved (KE + V), tau = 0, {duration:g} s (relative drift)", drift,
                     1e-7, len(times), "Drake Simulator, accuracy 1e-10"),
-        CheckResult(f"A^T qdot = 0 along the trajectory, {duration:g} s", constraint, 1e-14,
-                    len(times), "Drake Simulator"),
+        CheckResult(name, constraint, 1e-14, len(times), "Drake Simulator")
+        if model.num_constraints() else
+        SkippedCheck(name, _NO_CONSTRAINT, 1e-14, "Drake Simulator"),
     ]
 
 
@@ -511,7 +578,9 @@ def CheckGeneratedDynamicsAgainstGeneric(robot: Robot, dynamics: ReducedDynamics
         CheckResult("generated eq. 9 tau = generic", err[1], TOL_EXACT, num,
                     "generic scalar code"),
         CheckResult("generated lambda = generic", err[2], TOL_EXACT, num,
-                    "generic scalar code"),
+                    "generic scalar code") if model.num_constraints() else
+        SkippedCheck("generated lambda = generic", _NO_CONSTRAINT + " (no lambda)", TOL_EXACT,
+                     "generic scalar code"),
     ]
 
 
@@ -551,13 +620,13 @@ def HasJointLimits(robot: Robot) -> bool:
 
 def ClosedLoopCheckState(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
     """(q0, η0) of the closed-loop checks: for the paper's robot the Figure 2 start (B of full
-    rank along the whole run); for another robot, of 64 random configurations inside its joint
-    limits (:data:`CHECK_STATE_MARGIN` of each finite range away from either limit) the one with
-    the largest manipulability, every actuator moving at 0.05 (m/s or rad/s)."""
-    from mm_drake.robots.pioneer_cyton import PioneerCyton5Dof
-
+    rank along the whole run of the Figure 2 circle); for another robot, of 64 random
+    configurations inside its joint limits (:data:`CHECK_STATE_MARGIN` of each finite range away
+    from either limit) the one with the largest manipulability, every actuator moving at 0.05
+    (m/s or rad/s), from which the checks move the end effector by a few cm and rad
+    (:data:`CHECK_INITIAL_OFFSET`, ``_CheckTrajectory``)."""
     model = robot.model
-    if isinstance(robot, PioneerCyton5Dof):
+    if _IsPaperRobot(robot):
         q0, eta0 = np.array([0.90, -0.40, 1.45, 0.25, -0.25]), np.array([0.1, 0.5, -0.1, 0.2])
         if robot.wheel_level:  # the same start, the wheels at 0 and rolling at (v, φ̇)
             wheels = model.base.BaseVelocityToWheelRates(eta0[0], eta0[1])
@@ -580,11 +649,14 @@ CHECK_INITIAL_OFFSET = (0.03, -0.02, 0.04, 0.04, -0.03, 0.05)
 
 
 def _CheckTrajectory(robot, q0, duration):
-    """The desired posture of the closed-loop checks: the Figure 2 circle for a planar pose;
-    else a minimum-jerk move of 0.05 (m or rad) in every coordinate, starting
-    :data:`CHECK_INITIAL_OFFSET` away from r(q0) (so the error starts non-zero); for a pose on
-    SO(3) the same as a :class:`~mm_drake.trajectories.PosePointToPoint`, the rotation by the
-    rotation vectors' offsets."""
+    """The desired posture of the closed-loop checks: for the paper's robot with its planar
+    pose, the Figure 2 circle (which its Figure 2 start, :func:`ClosedLoopCheckState`, is made
+    for); for every other robot and task a minimum-jerk move of 0.05 (m or rad) in every
+    coordinate, starting :data:`CHECK_INITIAL_OFFSET` away from r(q0) (so the error starts
+    non-zero and the motion stays near the start, inside the joint limits); for a pose on SO(3)
+    the same as a :class:`~mm_drake.trajectories.PosePointToPoint`, the rotation by the
+    rotation vectors' offsets. (The circle about the world's origin from another robot's start,
+    metres away, would swing its arm through its limits.)"""
     from pydrake.math import RigidTransform, RotationMatrix
 
     from mm_drake.kinematics.scalar import FLOAT
@@ -592,7 +664,7 @@ def _CheckTrajectory(robot, q0, duration):
     from mm_drake.trajectories import Circle, PointToPoint, PosePointToPoint
 
     model = robot.model
-    if model.task.name == "planar_pose":
+    if model.task.name == "planar_pose" and _IsPaperRobot(robot):
         return Circle([0.0, 0.0], 1.0, 20.0, duration=duration)
     p = model.num_task_coordinates()
     if model.task.rotation_rows:
@@ -689,13 +761,12 @@ def CheckLinearizedEigenvalues(robot: Robot) -> CheckResult:
     from pydrake.systems.framework import InputPortSelection, OutputPortSelection
     from pydrake.systems.primitives import Linearize
 
-    from mm_drake.robots.pioneer_cyton import PioneerCyton5Dof
     from mm_drake.systems.closed_loop import BuildClosedLoop
     from mm_drake.trajectories import Constant
 
     model = robot.model
     p = model.num_task_coordinates()
-    if isinstance(robot, PioneerCyton5Dof):
+    if _IsPaperRobot(robot):
         q0 = np.array([0.3, -0.2, 0.4, 0.5, -0.3] + [0.0, 0.0] * robot.wheel_level)
     else:
         q0 = ClosedLoopCheckState(robot)[0]
