@@ -199,6 +199,25 @@ def test_a_campaign_beyond_the_limit_is_refused_with_its_size():
                  vary={"duration": Grid((1.0, 2.0)), "natural_frequency": Grid((1.0, 2.0, 3.0))})
 
 
+def test_grids_and_local_pools_too_large_to_make_are_refused():
+    import os
+
+    from mm_drake.campaigns.distributions import MAX_GRID_VALUES, DistributionFromData
+
+    with pytest.raises(ValueError, match=r"grid: num = 1000000000 is more than MAX_GRID_VALUES = "
+                                         r"1e\+06 \(a grid lists its values\)"):
+        DistributionFromData({"grid": {"low": 0.0, "high": 1.0, "num": 10**9}})  # 8 GB of values
+    assert len(DistributionFromData({"grid": {"low": 0.0, "high": 1.0,
+                                              "num": MAX_GRID_VALUES}}).values) == MAX_GRID_VALUES
+    cores = os.cpu_count() or 1
+    with pytest.raises(ValueError, match=rf"ProcessExecutor: 1000000 worker processes on this "
+                                         rf"machine's {cores} cores is more than 4 per core"):
+        ProcessExecutor(10**6)
+    with pytest.raises(ValueError, match="ProcessExecutor: runs_per_worker must be a whole "
+                                         "number >= 1; got 0"):
+        ProcessExecutor(1, runs_per_worker=0)
+
+
 def _Record(task):
     """A run's record without simulating (the runner's and the files' part is tested)."""
     return {"index": task.index, "seed": task.seed, "parameters": dict(task.parameters),

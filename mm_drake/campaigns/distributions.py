@@ -51,8 +51,13 @@ from mm_drake.files import AsNumber, IsNumber, TypeName
 if TYPE_CHECKING:
     from pydrake.common import RandomGenerator
 
-__all__ = ["Choice", "DISTRIBUTION_KINDS", "DistributionFromData", "Grid", "Normal",
-           "ParseFieldPath", "RunSeed", "SetField", "GetField", "Uniform"]
+__all__ = ["Choice", "DISTRIBUTION_KINDS", "DistributionFromData", "Grid", "MAX_GRID_VALUES",
+           "Normal", "ParseFieldPath", "RunSeed", "SetField", "GetField", "Uniform"]
+
+
+#: The most values an evenly spaced grid (``{low, high, num}``) may have: a grid lists its
+#: values (and a campaign runs each of them at least once).
+MAX_GRID_VALUES = 10**6
 
 
 def RunSeed(seed: int, index: int) -> int:
@@ -214,6 +219,10 @@ class Grid:
         """``num`` evenly spaced values from ``low`` to ``high`` (both included)."""
         if isinstance(num, bool) or not isinstance(num, int) or num < 1:
             raise ValueError(f"grid: num must be a whole number >= 1; got {num!r}")
+        if num > MAX_GRID_VALUES:
+            raise ValueError(f"grid: num = {num} is more than MAX_GRID_VALUES = "
+                             f"{MAX_GRID_VALUES:.0e} (a grid lists its values); for that many "
+                             "draws over a range use uniform with samples")
         low = _Numbers("grid", "low", low)
         high = _Numbers("grid", "high", high)
         if not (isinstance(low, float) and isinstance(high, float)):

@@ -111,6 +111,24 @@ def _CheckWorkers(workers, what, name="workers"):
     return workers
 
 
+#: Local worker processes per core at most: beyond the cores they only share them, and each
+#: holds its own robots and generated code (some 200 MB for TIAGo).
+MAX_WORKERS_PER_CORE = 4
+
+
+def _CheckLocalWorkers(workers, what):
+    """``workers`` local processes, refused beyond :data:`MAX_WORKERS_PER_CORE` per core (a
+    typo such as 1000 would start a thousand processes and exhaust the memory)."""
+    _CheckWorkers(workers, what)
+    cores = os.cpu_count() or 1
+    if workers > MAX_WORKERS_PER_CORE * cores:
+        raise ValueError(f"{what}: {workers} worker processes on this machine's {cores} cores "
+                         f"is more than {MAX_WORKERS_PER_CORE} per core (each holds its own "
+                         "robots; beyond the cores they only share them); for more, use a "
+                         "cluster (--scheduler tcp://HOST:8786)")
+    return workers
+
+
 def _WorkerMain(connection, function):
     """A worker process: runs each task it receives and sends back ``("ok", record)`` (or
     ``("error", text)`` if ``function`` raised), until it receives None."""
@@ -166,7 +184,7 @@ class ProcessExecutor(Executor):
 
     def __init__(self, workers: int, retries: int = DEFAULT_RETRIES,
                  runs_per_worker: int | None = DEFAULT_RUNS_PER_WORKER) -> None:
-        self.workers = _CheckWorkers(workers, "ProcessExecutor")
+        self.workers = _CheckLocalWorkers(workers, "ProcessExecutor")
         if isinstance(retries, bool) or not isinstance(retries, int) or retries < 0:
             raise ValueError(f"ProcessExecutor: retries must be a whole number >= 0; got "
                              f"{retries!r}")
@@ -393,8 +411,8 @@ class DaskExecutor(Executor):
             self.client = client
             self.description = f"Dask cluster at {client.scheduler.address}"
         elif address is None:
-            workers = _CheckWorkers(workers if workers is not None else (os.cpu_count() or 1),
-                                    "DaskExecutor")
+            workers = _CheckLocalWorkers(
+                workers if workers is not None else (os.cpu_count() or 1), "DaskExecutor")
             self._cluster = LocalCluster(n_workers=workers, threads_per_worker=1,
                                          processes=True, dashboard_address=None,
                                          silence_logs=logging.ERROR)

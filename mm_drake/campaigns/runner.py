@@ -34,15 +34,31 @@ from mm_drake.campaigns.executors import Executor, SequentialExecutor
 from mm_drake.campaigns.metrics import RunOne
 from mm_drake.files import JsonText, OutputFolder, WriteJsonFile
 
-__all__ = ["MANIFEST_NAME", "RESULTS_NAME", "RunCampaign", "ReadRecords"]
+__all__ = ["IterRecords", "MANIFEST_NAME", "RESULTS_NAME", "RunCampaign", "ReadRecords"]
 
 MANIFEST_NAME = "campaign.json"
 RESULTS_NAME = "runs.jsonl"
 
 
-def ReadRecords(path: str | os.PathLike[str], repair: bool = False) -> list:
-    """The records of a ``runs.jsonl`` file, in file order. A last line without its newline
-    (cut off by an interruption) is left out, and with ``repair`` cut from the file.
+def _Lines(path: Path):
+    """(line number, bytes) of every complete line of ``path``, read as a stream (a line after
+    the last newline is unfinished and left out); then the byte offset where the complete lines
+    end, as the generator's return value."""
+    end = 0
+    with path.open("rb") as f:
+        for number, line in enumerate(f, start=1):
+            if not line.endswith(b"\n"):
+                break
+            end += len(line)
+            yield number, line
+    return end
+
+
+def IterRecords(path: str | os.PathLike[str], repair: bool = False) -> Iterator[dict]:
+    """The records of a ``runs.jsonl`` file one at a time, in file order, read as a stream (a
+    resumed campaign of millions of runs does not hold them all). A last line without its
+    newline (cut off by an interruption) is left out, and with ``repair`` cut from the file once
+    the others are read.
 
     Raises:
         ValueError: a line before the last that is not a JSON record (the message names the
@@ -50,11 +66,14 @@ def ReadRecords(path: str | os.PathLike[str], repair: bool = False) -> list:
     """
     path = Path(path)
     if not path.exists():
-        return []
-    data = path.read_bytes()
-    records = []
-    end = data.rfind(b"\n") + 1  # everything after the last newline is an unfinished line
-    for number, line in enumerate(data[:end].splitlines(), start=1):
+        return
+    lines = _Lines(path)
+    while True:
+        try:
+            number, line = next(lines)
+        except StopIteration as stop:
+            end = stop.value
+            break
         if not line.strip():
             continue
         try:
@@ -66,11 +85,22 @@ def ReadRecords(path: str | os.PathLike[str], repair: bool = False) -> list:
                 record["index"], bool) or not isinstance(record["index"], int):
             raise ValueError(f"results file {path}: line {number} is not a run's record (a "
                              "JSON object with a whole-number \"index\")")
-        records.append(record)
-    if repair and end < len(data):
+        yield record
+    if repair and end < path.stat().st_size:
         with path.open("r+b") as f:
             f.truncate(end)
-    return records
+
+
+def ReadRecords(path: str | os.PathLike[str], repair: bool = False) -> list:
+    """The records of a ``runs.jsonl`` file, in file order (:func:`IterRecords` as a list). A
+    last line without its newline (cut off by an interruption) is left out, and with ``repair``
+    cut from the file.
+
+    Raises:
+        ValueError: a line before the last that is not a JSON record (the message names the
+            file and the line).
+    """
+    return list(IterRecords(path, repair))
 
 
 def _Manifest(campaign: Campaign) -> dict:
@@ -78,8 +108,8 @@ def _Manifest(campaign: Campaign) -> dict:
             "campaign": campaign.AsData()}
 
 
-def _PrepareFolder(campaign: Campaign, out: Path, restart: bool) -> list:
-    """The folder ready for ``campaign``; returns the records already there."""
+def _PrepareFolder(campaign: Campaign, out: Path, restart: bool) -> set:
+    """The folder ready for ``campaign``; returns the indices of the runs already there."""
     out = OutputFolder(out, "results folder")
     manifest_path, results_path = out / MANIFEST_NAME, out / RESULTS_NAME
     manifest = _Manifest(campaign)
@@ -105,12 +135,13 @@ def _PrepareFolder(campaign: Campaign, out: Path, restart: bool) -> list:
             raise ValueError(f"{results_path} exists without its {MANIFEST_NAME}: choose "
                              "another folder, or restart (which deletes it)")
         WriteJsonFile(manifest_path, manifest, "campaign manifest", indent=1)
-    records = ReadRecords(results_path, repair=True)
-    for record in records:
-        if not 0 <= int(record["index"]) < len(campaign):
+    done = set()
+    for record in IterRecords(results_path, repair=True):  # only the indices are kept
+        if not 0 <= record["index"] < len(campaign):
             raise ValueError(f"{results_path}: run index {record['index']} is not a run of "
                              f"this campaign (0..{len(campaign) - 1})")
-    return records
+        done.add(record["index"])
+    return done
 
 
 def _Wanted(campaign: Campaign, indices: Iterable[int] | None) -> Iterable[int]:
@@ -182,10 +213,8 @@ def RunCampaign(campaign: Campaign, out: str | os.PathLike[str],
                          f"{type(executor).__name__}")
     wanted = _Wanted(campaign, indices)
     out = OutputFolder(out, "results folder")
-    records = _PrepareFolder(campaign, out, restart)
-    done = {int(r["index"]) for r in records}
-    skipped = len(records)
-    del records  # only the indices are needed from here on
+    done = _PrepareFolder(campaign, out, restart)
+    skipped = len(done)
     total = len(campaign)
     if progress is not None:
         progress(len(done), total, None)
