@@ -111,6 +111,8 @@ def ReadDataFile(path: str | os.PathLike[str], what: str) -> dict[str, Any]:
             not a mapping at the top (the message names the file).
     """
     file = Path(path).expanduser()
+    if file.is_dir():
+        raise ValueError(f"{what} {str(path)!r} is a folder; expected a TOML or YAML file")
     if not file.is_file():
         raise ValueError(f"{what} {str(path)!r} does not exist")
     suffix = file.suffix.lower()

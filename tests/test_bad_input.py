@@ -375,6 +375,30 @@ def test_data_and_json_files_name_the_path_they_cannot_write(tmp_path):
     assert OutputPath(tmp_path / "x" / "y.json", "summary") == tmp_path / "x" / "y.json"
 
 
+def test_a_folder_given_for_a_data_file_is_named_so(tmp_path):
+    from mm_drake.campaigns import LoadCampaign
+
+    (tmp_path / "c.toml").mkdir()
+    with pytest.raises(ValueError, match=rf"campaign file '{tmp_path}/c\.toml' is a folder; "
+                                         r"expected a TOML or YAML file"):  # "does not exist"
+        LoadCampaign(tmp_path / "c.toml")
+
+
+def test_checks_over_no_sample_are_refused(planar):
+    for make in (lambda: V.CheckJacobianAgainstAutoDiff(planar.model, num=0),
+                 lambda: V.CheckReducedVsConstrained(planar, num=-3),
+                 lambda: V.RandomActuatorVelocities(planar.model, 2.5)):
+        with pytest.raises(ValueError, match=r"the number of samples must be a whole number >= 1 "
+                                             r"\(a check over no sample cannot fail\); got "):
+            make()
+    with pytest.raises(ValueError, match=r"CheckClosedLoop: duration must be >= 0\.1 \(s\); "
+                                         r"got 0\.0"):
+        V.CheckClosedLoop(planar, duration=0.0)
+    with pytest.raises(ValueError, match=r"SimulateUnforced: duration must be >= 0\.01 \(s\); "
+                                         r"got 0"):
+        V.CheckEnergyAndConstraintAlongTrajectory(planar, duration=0)
+
+
 # ---- strict JSON -----------------------------------------------------------------------------
 
 def test_json_text_writes_non_finite_numbers_as_null():

@@ -122,9 +122,18 @@ def SkippedCheck(name: str, reason: str, tolerance: float = TOL_EXACT,
     return CheckResult(name, float("nan"), tolerance, 0, reference, skipped=reason)
 
 
+def _Samples(num) -> int:
+    """A number of samples, >= 1: a check over no sample cannot fail, so it is refused."""
+    if isinstance(num, (bool, np.bool_)) or not isinstance(num, (int, np.integer)) or num < 1:
+        raise ValueError(f"the number of samples must be a whole number >= 1 (a check over no "
+                         f"sample cannot fail); got {num!r}")
+    return int(num)
+
+
 def RandomConfigurations(model: MobileManipulatorModel, num: int, seed: int = 0) -> np.ndarray:
     """num random q: revolute joints uniform in [-π, π], prismatic in [-2, 2] m (see
     ``MobileManipulatorModel.position_sampling_ranges``)."""
+    num = _Samples(num)
     rng = np.random.default_rng(seed)
     high = model.position_sampling_ranges()
     return rng.uniform(-high, high, size=(num, len(high)))
@@ -133,6 +142,7 @@ def RandomConfigurations(model: MobileManipulatorModel, num: int, seed: int = 0)
 def RandomActuatorVelocities(model: MobileManipulatorModel, num: int,
                              seed: int = 1) -> np.ndarray:
     """num random η, uniform in [-1, 1] (m/s, rad/s)."""
+    num = _Samples(num)
     return np.random.default_rng(seed).uniform(-1.0, 1.0, size=(num, model.num_actuators()))
 
 
@@ -417,6 +427,7 @@ def FormatChecks(results: Sequence[CheckResult]) -> str:
 # ---- dynamics (eqs. 7-8) ---------------------------------------------------------------------
 def RandomInputs(model: MobileManipulatorModel, num: int, seed: int = 30) -> np.ndarray:
     """num random τ, uniform in [-5, 5] (N, N m)."""
+    num = _Samples(num)
     return np.random.default_rng(seed).uniform(-5.0, 5.0, size=(num, model.num_actuators()))
 
 
@@ -478,7 +489,13 @@ def SimulateUnforced(robot: Robot, q0: npt.ArrayLike, eta0: npt.ArrayLike, durat
                      accuracy: float = 1e-10,
                      dynamics: ReducedDynamics | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Simulates the plant with τ = 0 (Drake Simulator, default integrator at ``accuracy``);
-    returns (times, x) with x = [q; η] sampled every 10 ms."""
+    returns (times, x) with x = [q; η] sampled every 10 ms (``duration`` >= 0.01 s: at least two
+    samples to compare)."""
+    from mm_drake.validation import RealNumber
+
+    duration = RealNumber("duration", duration, "s", owner="SimulateUnforced", minimum=0.01)
+    accuracy = RealNumber("accuracy", accuracy, "", owner="SimulateUnforced", minimum=0.0,
+                          maximum=0.1, strict=True)
     from pydrake.systems.analysis import Simulator
     from pydrake.systems.framework import DiagramBuilder
     from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
@@ -705,9 +722,12 @@ def CheckClosedLoop(robot: Robot, duration: float = 6.0,
     :func:`CheckClosedLoopAgainstEq10`) and, for a robot with joint limits, the smallest margin
     of any joint to its limits along the run (must stay >= 0: every logged q inside
     ``robot.position_limits()``). The null-space term is ``"joint_limits"`` for a robot with
-    joint limits, else ``"manipulability"``."""
+    joint limits, else ``"manipulability"``. ``duration`` >= 0.1 s (the run is logged every
+    10 ms: at least ten samples to compare with eq. 10)."""
     from mm_drake.systems.closed_loop import BuildClosedLoop, Simulate
+    from mm_drake.validation import RealNumber
 
+    duration = RealNumber("duration", duration, "s", owner="CheckClosedLoop", minimum=0.1)
     model = robot.model
     p = model.num_task_coordinates()
     kp, kd = np.resize([4.0, 9.0, 6.0], p), np.resize([4.0, 3.0, 7.0], p)
