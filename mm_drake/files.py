@@ -23,7 +23,8 @@ the text (``allow_nan=False``), :func:`WriteJsonFile` the file. JSON has no NaN 
 so **a number that is not finite is written as null**; a reader finds null where the value was
 NaN (not computed, or undefined: e.g. the largest error of a check that did not run) or ±inf
 (unbounded: e.g. the margin to limits a robot does not have, or a condition number at an exact
-singularity). Where the difference matters, the record says so in another field.
+singularity); a field that may also be None in Python (e.g. a run's ``settling_time``) says in
+its documentation what None means there.
 
 Output files: :func:`OutputPath` (and :func:`WriteTextFile`, :func:`OutputFolder`) check a path
 before anything is written, and turn what the operating system refuses into a ``ValueError``

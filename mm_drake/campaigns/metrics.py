@@ -13,7 +13,9 @@ and CPU times, the simulation's wall-clock time, the worker's host and pid: the 
 differs from machine to machine and run to run).
 
 Metrics (over the logged samples; SI units; vectors have one entry per coordinate, named in
-``coordinates``):
+``coordinates``; in ``runs.jsonl``, strict JSON, a metric that is not finite is null, e.g.
+``max_condition_number`` at an exact singularity, and reads back as NaN in
+:meth:`~mm_drake.campaigns.results.Results.Column`):
 
 - ``initial_error``, ``final_error``, ``peak_error`` (max |r̃_i|), and the norms of their
   position (m) and angular (rad) parts: ``final_position_error``, ``final_angle_error``,

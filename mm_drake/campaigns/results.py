@@ -9,7 +9,8 @@
 
 A column is a metric (``"final_position_error"``, ``"success"``), a varied field's path
 (``"controller_mass_scale"``, ``"initial_task_error[0]"``) or an entry of a vector metric
-(``"peak_tau[0]"``); missing values (a failed run's metrics) are NaN.
+(``"peak_tau[0]"``); missing values (a failed run's metrics) and nulls (a number that was not
+finite: ``runs.jsonl`` is strict JSON) are NaN.
 
 Axes of a table: a column with few distinct values (a grid, at most :data:`MAX_CATEGORIES`) is
 tabled value by value; another is cut into ``bins`` equal bins over its range.
