@@ -33,7 +33,6 @@ pipe (``mm-drake verify | head -1``) ends the command quietly.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import sys
@@ -46,6 +45,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
+
+from mm_drake.files import JsonText
 
 if TYPE_CHECKING:
     import numpy.typing as npt
@@ -558,7 +559,7 @@ def _CmdVerify(args: argparse.Namespace) -> int:
     results = _RunChecks(robot, args.quick)
     elapsed = time.perf_counter() - start
     if args.json:
-        print(json.dumps({"robot": summary.as_dict(), "model": repr(robot.model),
+        print(JsonText({"robot": summary.as_dict(), "model": repr(robot.model),
                           "seconds": elapsed, "passed": all(r.passed for r in results),
                           "checks": [r.as_dict() for r in results]}, indent=2))
     else:
@@ -821,7 +822,7 @@ def _WriteSimulation(closed_loop, result, out: Path, figures: bool, extra_files=
         summary["units"]["min_joint_limit_margin"] = "m or rad"
     summary_path = out / "summary.json"
     summary["files"] = [str(f) for f in [*extra_files, *files, summary_path]]
-    summary_path.write_text(json.dumps(summary, indent=2) + "\n")
+    summary_path.write_text(JsonText(summary, indent=2) + "\n")
     return summary
 
 
@@ -1013,7 +1014,7 @@ def _CmdDemo(args: argparse.Namespace) -> int:
     results = _RunChecks(robot, args.quick)
     print(FormatChecks(results))
     verification_path = out / "verification.json"
-    verification_path.write_text(json.dumps([r.as_dict() for r in results], indent=2) + "\n")
+    verification_path.write_text(JsonText([r.as_dict() for r in results], indent=2) + "\n")
     print()
     print("=" * 100)
     print("The paper's Figure 2 scenario (mm_drake/scenarios/paper_example.py)")
@@ -1205,7 +1206,7 @@ def _CmdComparePhysics(args: argparse.Namespace) -> int:
         files.append(SaveComparisonAnimationHtml(out / animation[0], result))
     summary_path = out / "summary.json"
     summary["files"] = [str(f) for f in [*files, summary_path]]
-    summary_path.write_text(json.dumps(summary, indent=2) + "\n")
+    summary_path.write_text(JsonText(summary, indent=2) + "\n")
     _PrintComparison(summary, args.mu)
     print(f"wrote {_Count(len(summary['files']), 'file')} to {out}/ (listed in "
           "summary.json)")

@@ -155,7 +155,7 @@ def CheckKeywords(owner: str, given: Iterable[str], known: Iterable[str]) -> Non
                                f"{', '.join(hints)}; the arguments are {known}")
 
 
-def CheckedKeywords(cls):
+def CheckedKeywords(cls: type) -> type:
     """A dataclass whose constructor refuses an unknown keyword with
     :class:`UnknownArgumentError` (:func:`CheckKeywords`, the dataclass's fields as the valid
     names) instead of Python's bare ``TypeError``; ``dataclasses.replace`` goes through it

@@ -10,6 +10,7 @@ from pydrake.math import RigidTransform
 from pydrake.systems.analysis import Simulator
 
 from mm_drake.control.qp import FrictionBudget, QpOptions, TaskSpaceQp
+from mm_drake.robots import PioneerCyton5Dof
 from mm_drake.scenarios.paper_example import PAPER_EXAMPLE
 from mm_drake.systems.closed_loop import BuildClosedLoop, Simulate
 from mm_drake.systems.controller import MakeTaskSpaceLaw, TaskSpaceController
@@ -250,6 +251,20 @@ def test_qp_options_and_controller_choice_are_checked(robot):
                         qp=QpOptions())
     with pytest.raises(ValueError, match="unknown control-law option"):
         QpTaskSpaceController(robot, 4.0, 4.0, null_spcae="damping")
+    for controller in ("analytic", "qp"):  # a misspelt keyword, before anything is built
+        with pytest.raises(ValueError, match=r"'null_spcae' \(did you mean 'null_space'\?\)"):
+            BuildClosedLoop(robot, trajectory, 4.0, 4.0, controller=controller,
+                            null_spcae="damping")
+    with pytest.raises(ValueError, match=r"'log_perod' \(did you mean 'log_period'\?\)"):
+        BuildClosedLoop(robot, trajectory, 4.0, 4.0, log_perod=0.1)
+    from mm_drake.contact.closed_loop import BuildContactClosedLoop
+    from mm_drake.scenarios.scenario import Scenario
+
+    with pytest.raises(ValueError, match="did you mean 'null_space'"):
+        BuildContactClosedLoop(PioneerCyton5Dof(wheel_level=True), trajectory, 4.0, 4.0,
+                               null_spcae="damping")
+    with pytest.raises(ValueError, match="did you mean 'duration'"):
+        Scenario(duraton=2.0)
 
 
 def test_each_context_has_its_own_qp_workspace(robot):

@@ -125,6 +125,12 @@ def BuildContactClosedLoop(robot: Robot, trajectory: Trajectory, Kp: npt.ArrayLi
         raise ValueError(f"controller must be 'analytic' or 'qp'; got {controller!r}")
     if controller == "analytic" and (qp is not None or scene is not None):
         raise ValueError("qp options and a scene are for controller='qp'")
+    from mm_drake.systems.closed_loop import CheckControllerOptions
+
+    CheckControllerOptions("BuildContactClosedLoop", controller_options,
+                           "qp" if controller == "qp" else None,
+                           ("parameters", "controller_dynamics", "null_space", "log_period",
+                            "controller", "qp", "scene"))
     twin = ContactTwin(robot, parameters) if scene is None else ContactTwin(
         robot, parameters, scene=scene)
     log_period = Positive("log_period", log_period, "s")

@@ -92,7 +92,7 @@ from mm_drake.files import (
 )
 from mm_drake.kinematics.scalar import FLOAT
 from mm_drake.kinematics.so3 import ExpSO3, LogSO3
-from mm_drake.validation import FiniteVector, NonNegative, Positive, RealNumber
+from mm_drake.validation import CheckedKeywords, FiniteVector, NonNegative, Positive, RealNumber
 
 if TYPE_CHECKING:
     from mm_drake.control.qp import QpOptions
@@ -172,6 +172,7 @@ _FLOAT_FIELDS = ("natural_frequency", "damping_ratio", "null_space_damping",
                  "log_period")
 
 
+@CheckedKeywords
 @dataclass(frozen=True)
 class Scenario:
     """One closed-loop run (see the module docstring).

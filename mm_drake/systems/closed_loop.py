@@ -61,6 +61,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "CONTROLLERS",
+    "CheckControllerOptions",
     "DEFAULT_LOG_PERIOD",
     "DEFAULT_MAX_STEP",
     "ClosedLoop",
@@ -327,6 +328,7 @@ def BuildClosedLoop(robot: Robot, trajectory: Trajectory, Kp: npt.ArrayLike, Kd:
         controller_dynamics = plant_dynamics
 
     period, sampled = _ControllerChoice(controller, control_period, qp, scene, desired_input)
+    CheckControllerOptions("BuildClosedLoop", controller_options, sampled, _OWN_KEYWORDS)
     builder = DiagramBuilder()
     plant = builder.AddNamedSystem("plant", MobileManipulatorPlant(robot, plant_dynamics))
     if sampled is None:
@@ -379,6 +381,24 @@ def BuildClosedLoop(robot: Robot, trajectory: Trajectory, Kp: npt.ArrayLike, Kd:
 
 #: The controllers ``BuildClosedLoop`` builds.
 CONTROLLERS = ("analytic", "qp")
+#: BuildClosedLoop's own keywords (for the message about a misspelt one).
+_OWN_KEYWORDS = ("plant_dynamics", "controller_dynamics", "null_space", "log_period",
+                 "desired_input", "controller", "control_period", "qp", "scene")
+
+
+def CheckControllerOptions(owner: str, options: dict, sampled: str | None,
+                           own: tuple = ()) -> None:
+    """Refuses a keyword the controller (``sampled``: None for the continuous analytic law,
+    ``"sampled"`` or ``"qp"``) does not take, naming the close valid ones (a misspelt
+    ``null_spcae=`` or ``log_perod=``) and ``owner``'s ``own`` keywords among the valid,
+    before anything is built (``UnknownArgumentError``)."""
+    from mm_drake.systems.controller import LAW_OPTIONS
+    from mm_drake.validation import CheckKeywords
+
+    valid = (set(LAW_OPTIONS) - {"null_space"}) | {"actuator_limits"}
+    if sampled == "qp":
+        valid |= {"distance_query", "normal_loads"}
+    CheckKeywords(owner, options, sorted(valid | set(own)))
 
 
 def _ControllerChoice(controller, control_period, qp, scene, desired_input):
