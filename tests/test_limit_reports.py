@@ -499,3 +499,27 @@ def test_a_run_reports_its_support_margins(wrist_run, wristbot):
     assert bare.support_margin is None and "ground contacts are not read" in (
         bare.limits.support_note)
 
+
+
+def test_from_urdf_refuses_a_locked_joint_outside_its_limits():
+    """A locked joint's value outside its <limit> is refused when the robot is built, naming
+    the joint, the value and the limits; limits="warn" builds it with a LimitWarning."""
+    import warnings
+
+    from mm_drake.robots import FromUrdf
+    from mm_drake.robots.limits import LimitError, LimitWarning
+    from mm_drake.robots.tiago import TIAGO_URDF_URI
+
+    options = dict(base="differential_drive", end_effector="arm_tool_link",
+                   locked_joints={"head_1_joint": 5.0},
+                   wheel_joints=("wheel_left_joint", "wheel_right_joint"),
+                   point_mass_links=("base_antenna_left_link", "base_antenna_right_link"))
+    with pytest.raises(LimitError, match=r"'head_1_joint' = 5 rad is outside its limits "
+                                         r"\[-1.309, 1.309\] rad"):
+        FromUrdf(TIAGO_URDF_URI, **options)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        robot = FromUrdf(TIAGO_URDF_URI, limits="warn", **options)
+    assert robot.locked_joints == {"head_1_joint": 5.0}
+    assert any(issubclass(w.category, LimitWarning) and "head_1_joint" in str(w.message)
+               for w in caught)

@@ -572,7 +572,7 @@ def FromUrdf(path: str | os.PathLike[str], *, base: str | WheeledBase, end_effec
              angle_snap: float = 0.0, point_mass_links: Iterable[str] = (),
              wheel_level: bool = False, inertia_repair: str = INERTIA_REPAIRS[0],
              end_effector_offset: RigidTransform | None = None,
-             end_effector_frame: str | None = None) -> UrdfRobot:
+             end_effector_frame: str | None = None, limits: str = "default") -> UrdfRobot:
     """A wheeled mobile manipulator from its URDF (see the module docstring for the model).
 
     Args:
@@ -588,6 +588,10 @@ def FromUrdf(path: str | os.PathLike[str], *, base: str | WheeledBase, end_effec
         locked_joints: joint name → value (rad or m) of joints held fixed: on the chain they are
             folded into the next joint's transform, off the chain welded at that value (every
             other joint off the chain is welded at 0).
+        limits: what is done about a locked joint's value outside its ``<limit>``:
+            ``"default"`` or ``"error"`` refuse it (``LimitError`` naming the joint, the value
+            and the limits), ``"warn"`` accepts it with a ``LimitWarning``, ``"ignore"`` says
+            nothing (``mm_drake.robots.limits``).
         wheel_joints: a differential drive's (left, right) driven wheel joints: the wheel
             radius, the track and the root link's offset ahead of the axle are read from them
             (``ReadDifferentialDriveWheels``); for another base, its wheels (checked, welded).
@@ -653,6 +657,10 @@ def FromUrdf(path: str | os.PathLike[str], *, base: str | WheeledBase, end_effec
         if wheel in locked:
             raise ValueError(f"wheel joint {wheel!r} is also in locked_joints; wheels are "
                              "welded at 0 in the base-level model")
+    from mm_drake.robots.limits import Enforce, HeldJointProblems
+
+    # A locked joint outside its <limit>: refused (limits="default"/"error"), or warned about.
+    Enforce(HeldJointProblems(description, locked, what="locked joint"), limits, "start")
     moving = ()
     if wheel_level:
         if wheels is None:
