@@ -121,9 +121,9 @@ def test_pr2_without_its_counterbalance_says_its_shoulder_cannot_hold(pr2):
 
 def test_base_weight_lets_the_arm_do_more(pr2_balanced):
     """base_weight: the weighted right inverse makes base motion dearer. PR2 tracing a 0.1 m
-    circle with its tool (one lap in 4 s): with a weight of 10 on the base the base travels at most 0.7 of what
-    it travels with the minimum-norm B⁺, the tool's path and
-    its tracking are the same, in both controllers."""
+    circle with its tool (one lap in 4 s): with a weight of 10 on the base the base travels at
+    most 0.7 of what it travels with the minimum-norm B⁺; the tool's path and its tracking are
+    the same, in both controllers."""
     from pydrake.math import RotationMatrix
 
     from mm_drake.trajectories import PoseCircle
