@@ -221,7 +221,10 @@ def test_a_start_outside_the_joint_limits_is_refused_or_warned(wristbot, wrist_r
 
 
 def test_locked_and_welded_joints_outside_their_limits(folder, wristbot_file):
-    locked = _Robot(wristbot_file, locked_joints={"finger_left": 0.05})
+    with pytest.raises(LimitError, match="locked joint: 'finger_left' = 0.05 m is outside"):
+        _Robot(wristbot_file, locked_joints={"finger_left": 0.05})  # refused when built
+    with pytest.warns(LimitWarning, match="'finger_left' = 0.05 m is outside"):
+        locked = _Robot(wristbot_file, locked_joints={"finger_left": 0.05}, limits="warn")
     problem, mimic = StartProblems(locked, Q0)
     assert problem.endswith("'finger_left' = 0.05 m is outside its limits [0, 0.03] m (0.02 m "
                             "above the upper)")

@@ -35,6 +35,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from mm_drake.robots.urdf_description import JointPoseInRoot
+
 if TYPE_CHECKING:
     from collections.abc import Collection
 
@@ -187,21 +189,6 @@ def BaseSupport(robot: UrdfRobot, q: np.ndarray | None = None) -> SupportPolygon
                           degenerate, q)
 
 
-def _PoseInRoot(description: UrdfDescription, joint):
-    """X_RJ of a joint whose parent link is rigid with the root through fixed joints, else
-    None."""
-    X = joint.X_PJ
-    link = joint.parent
-    while True:
-        parent = description.ParentJoint(link)
-        if parent is None:
-            return X
-        if parent.type != "fixed":
-            return None
-        X = parent.X_PJ.multiply(X)
-        link = parent.parent
-
-
 def _IsWheel(description, joint, axis_R) -> bool:
     """A revolute or continuous joint whose child has a sphere, or a cylinder along the joint's
     axis, as collision geometry."""
@@ -229,7 +216,7 @@ def WheelsOffTheAxle(description: UrdfDescription, wheel_joints: Collection[str]
     for joint in description.joints.values():
         if joint.name in on_path or joint.type not in ("revolute", "continuous"):
             continue
-        X_RJ = _PoseInRoot(description, joint)
+        X_RJ, _ = JointPoseInRoot(description, joint)
         if X_RJ is None:
             continue
         axis_R = X_RJ.rotation().matrix() @ np.array(joint.unit_axis)

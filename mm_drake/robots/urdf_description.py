@@ -93,6 +93,7 @@ __all__ = [
     "WeldedValues",
     "WeldedUrdfString",
     "ReadDifferentialDriveWheels",
+    "JointPoseInRoot",
     "JOINT_TYPES",
     "MOVING_JOINT_TYPES",
 ]
@@ -1043,21 +1044,32 @@ class DifferentialDriveWheels:
     axis_signs: tuple[float, float] = (1.0, 1.0)
 
 
-def _PoseInRoot(description, joint) -> RigidTransform:
-    """X_RJ of a joint's frame at zero configuration; every joint above it must be fixed."""
+def JointPoseInRoot(description: UrdfDescription, joint: JointDescription
+                    ) -> tuple[RigidTransform | None, JointDescription | None]:
+    """(X_RJ, None): the pose of ``joint``'s frame in the root link's frame R, when every joint
+    above it is fixed; else (None, the first joint above it that moves)."""
     X = joint.X_PJ
     link = joint.parent
     while True:
         parent = description.ParentJoint(link)
         if parent is None:
-            return X
+            return X, None
         if parent.type != "fixed":
-            raise ValueError(
-                f"wheel joint {joint.name!r} must hang from the root link "
-                f"{description.root_link!r} through fixed joints; joint {parent.name!r} above "
-                f"it is {parent.type}")
+            return None, parent
         X = parent.X_PJ.multiply(X)
         link = parent.parent
+
+
+def _PoseInRoot(description, joint) -> RigidTransform:
+    """X_RJ of a wheel joint's frame at zero configuration; every joint above it must be
+    fixed."""
+    X, moving = JointPoseInRoot(description, joint)
+    if moving is not None:
+        raise ValueError(
+            f"wheel joint {joint.name!r} must hang from the root link "
+            f"{description.root_link!r} through fixed joints; joint {moving.name!r} above "
+            f"it is {moving.type}")
+    return X
 
 
 def _WheelRadius(description, joint, axis_J) -> float:
