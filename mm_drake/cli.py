@@ -1228,6 +1228,7 @@ def _PrintComparison(summary: dict, mu: float):
                 "distance it travels"))
     print(_Line(f"ideal model holds (<= {BREAK_THRESHOLD_PERCENT:g} % of the path)",
                 "yes" if summary["ideal_model_holds"] else "NO"))
+    print(_Line("on its wheels", summary["stance"]["statement"]))
     print(_Line("friction budget", f"{b['budget']:.3f} m/s^2 (mu g x "
                 f"{b['wheel_weight_share']:.3f} of the weight on the driven wheels); peak base "
                 f"acceleration {b['peak_base_acceleration']:.3f} m/s^2 = "

@@ -282,6 +282,8 @@ def SimulateContact(closed_loop: ContactClosedLoop, duration: float, *, q0: npt.
         "duration": duration,
         "log_period": closed_loop.log_period,
         "mass": closed_loop.twin.mass,
+        # Where the free base's quaternion (w, x, y, z) and position are in plant_positions.
+        "base_positions_start": int(closed_loop.twin.root_body.floating_positions_start()),
         "point_stiffness": closed_loop.twin.stiffness,
         **{f"contact_{k}": v for k, v in closed_loop.twin.parameters.AsDict().items()},
     }

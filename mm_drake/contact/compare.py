@@ -52,12 +52,18 @@ if TYPE_CHECKING:
     from mm_drake.robots.robot import Robot
     from mm_drake.wheels.base import DifferentialDriveWheelBase
 
-__all__ = ["BREAK_THRESHOLD_PERCENT", "ComparePhysics", "Odometry", "PhysicsComparison",
-           "SLIP_THRESHOLD"]
+__all__ = ["BREAK_THRESHOLD_PERCENT", "ComparePhysics", "LIFT_OFF_FRACTION", "Odometry",
+           "PhysicsComparison", "SLIP_THRESHOLD", "TIP_ANGLE"]
 
 #: The ideal model "holds" while its end effector stays within this percentage of the distance
 #: it travels from the twin's.
 BREAK_THRESHOLD_PERCENT = 1.0
+#: The twin's base has tipped when its vertical axis leans more than this [rad] (10°).
+TIP_ANGLE = math.radians(10.0)
+#: A driven wheel has lifted off when its normal force falls below this fraction of its share
+#: of the weight at the start.
+LIFT_OFF_FRACTION = 0.02
+
 #: The wheels "roll" while their lateral slip speed [m/s] stays within this, beyond the discrete
 #: plant's artefact v·ω·dt: 1 mm/s moves a base sideways by 1 cm over a 10 s run.
 SLIP_THRESHOLD = 1e-3
@@ -158,6 +164,65 @@ class PhysicsComparison:
             "wheel_share": share,
         }
 
+    def Stance(self) -> dict:
+        """Whether the robot stayed on its wheels, in numbers and in words: the ideal run's
+        support margins (its centre of mass and zero-moment point against the base's support
+        polygon, ``SimulationResult.support_margin``/``zmp_margin``: the ideal model never
+        tips, this says where a real base would), the twin's largest tilt of its base's
+        vertical axis, and when each driven wheel lost contact (its normal force below
+        :data:`LIFT_OFF_FRACTION` of its share at the start). ``statement`` says it in words."""
+        ideal, contact = self.ideal, self.contact
+        words = []
+        out = {"com_margin_min": None, "zmp_margin_min": None, "zmp_outside_at": None}
+        for key, margin in (("com", ideal.support_margin), ("zmp", ideal.zmp_margin)):
+            if margin is None:
+                continue
+            margin = np.asarray(margin, dtype=float)
+            out[f"{key}_margin_min"] = float(np.nanmin(margin))
+            outside = np.flatnonzero(margin < 0.0)
+            if key == "zmp" and len(outside):
+                out["zmp_outside_at"] = float(ideal.times[outside[0]])
+                words.append(f"in the ideal run the zero-moment point leaves the support polygon "
+                             f"at t = {ideal.times[outside[0]]:.2f} s (by "
+                             f"{-np.nanmin(margin):.3f} m): a real base would lift a contact")
+            if key == "com" and len(outside):
+                words.append(f"in the ideal run the centre of mass is outside the support "
+                             f"polygon from t = {ideal.times[outside[0]]:.2f} s: a real base "
+                             f"would tip even at rest")
+        if ideal.support_margin is None:
+            words.append("the robot's description gives no support polygon (no round ground "
+                         "contacts): the ideal run's stance is not checked")
+        start = int(contact.stats.get("base_positions_start", 0))
+        quaternion = contact.plant_positions[:, start:start + 4]  # the free base's w, x, y, z
+        # (Drake's discrete plant does not renormalize it: ~1e-3 after a few seconds.)
+        quaternion = quaternion / np.linalg.norm(quaternion, axis=1, keepdims=True)
+        up = 1.0 - 2.0 * (quaternion[:, 1] ** 2 + quaternion[:, 2] ** 2)  # R_WB[2, 2]
+        tilt = np.arccos(np.clip(up, -1.0, 1.0))
+        out["twin_tilt_max"] = float(np.max(tilt))
+        tipped = np.flatnonzero(tilt > TIP_ANGLE)
+        out["twin_tipped_at"] = float(contact.times[tipped[0]]) if len(tipped) else None
+        if len(tipped):
+            words.append(f"the twin's base tipped: it leaned past {math.degrees(TIP_ANGLE):.0f}° "
+                         f"at t = {contact.times[tipped[0]]:.2f} s (largest "
+                         f"{math.degrees(np.max(tilt)):.0f}°)")
+        lifted = []
+        for side, name in ((0, "left"), (1, "right")):
+            normal = contact.Wheel(side, "force_normal")
+            start = float(np.median(normal[:max(1, min(len(normal), 10))]))
+            off = np.flatnonzero(normal < LIFT_OFF_FRACTION * max(start, 1e-9))
+            at = float(contact.times[off[0]]) if len(off) else None
+            lifted.append(at)
+            if at is not None:
+                words.append(f"the twin's {name} wheel lost contact at t = {at:.2f} s")
+        out["wheel_lift_off_at"] = lifted
+        out["stayed_on_its_wheels"] = bool(not len(tipped) and not any(
+            at is not None for at in lifted))
+        if not words:
+            words.append("the robot stayed on its wheels: the ideal run's zero-moment point "
+                         "stayed inside the support polygon and the twin's wheels kept contact")
+        out["statement"] = "; ".join(words)
+        return out
+
     def Summary(self) -> dict:
         """The comparison's numbers (JSON-ready; see the module docstring)."""
         s = self.Series()
@@ -236,6 +301,7 @@ class PhysicsComparison:
                 "contact_over_ideal": float(self.contact.stats["wall_time"]
                                             / max(self.ideal.stats["wall_time"], 1e-12)),
             },
+            "stance": self.Stance(),
             "controller": self.ideal.stats.get("controller", "analytic"),
             "qp": QpSummary(self.ideal),
             "contact_parameters": self.parameters.AsDict(),
