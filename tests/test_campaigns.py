@@ -615,3 +615,22 @@ def test_campaign_command_errors_are_one_line(tmp_path, argv, message):
     lines = proc.stderr.splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"mm-drake {argv[0]}: error: "), proc.stderr
     assert message in proc.stderr, proc.stderr
+
+
+def test_a_campaign_of_qp_runs_records_what_the_qp_kept(robot):
+    """A campaign whose scenario names the QP controller: each record says which controller
+    ran and how often each constraint group was active, as the run's own records give it."""
+    from mm_drake.scenarios.paper_example import QpSummary
+
+    base = replace(_Base(duration=0.5), controller="qp")
+    campaign = Campaign(name="qp", scenario=base, seed=3, samples=2,
+                        vary={"initial_task_error[0]": Uniform(-0.1, 0.1)},
+                        criteria=Criteria(position_tolerance=0.5, angle_tolerance=0.5))
+    record = RunOne(campaign.Task(0))
+    assert record["status"] == "ok", record["failure"]
+    assert record["controller"] == "qp"
+    result = campaign.Scenario(0).Run(robot)
+    expected = json.loads(json.dumps(QpSummary(result)))
+    assert record["qp"]["active_fraction"] == expected["active_fraction"]
+    assert record["qp"]["steps"] == expected["steps"] == 500
+    assert record["peak_tau"] == np.max(np.abs(result.tau), axis=0).tolist()

@@ -33,7 +33,9 @@ Metrics (over the logged samples; SI units; vectors have one entry per coordinat
 - ``joint_limit_margin`` [m or rad] and ``joint_limit_joint``: the smallest distance of a joint
   with URDF limits (the base's planar pose excluded) to its nearest limit over the run
   (negative: past it), and which joint (None for a robot without limits);
-- ``steps``, ``derivative_evaluations``;
+- ``steps``, ``derivative_evaluations``; ``controller`` (``"analytic"`` or ``"qp"``) and, for
+  the QP, ``qp``: the fraction of control steps each constraint group was active in, the
+  fraction relaxed, the failed solves and the median solve time (``QpSummary``; None else);
 - with ``metrics = ["model_error_bound"]``: ``bound_*`` (:func:`ModelErrorBound`).
 """
 
@@ -50,6 +52,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from mm_drake.files import JsonReady
+from mm_drake.scenarios.paper_example import QpSummary
 
 if TYPE_CHECKING:
     from mm_drake.campaigns.campaign import Criteria, RunTask
@@ -213,6 +216,8 @@ def SummarizeResult(scenario: Scenario, closed_loop: ClosedLoop, result: Simulat
         "joint_limit_joint": joint,
         "steps": int(result.stats["steps"]),
         "derivative_evaluations": int(result.stats["derivative_evaluations"]),
+        "controller": result.stats.get("controller", "analytic"),
+        "qp": QpSummary(result),
         "coordinates": {"error": list(result.names.get("posture_error", [])),
                         "error_units": list(units),
                         "tau": list(model.actuator_velocity_names())},

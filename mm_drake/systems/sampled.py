@@ -43,7 +43,7 @@ from mm_drake.control.qp import (
     QpOptions,
     TaskSpaceQp,
 )
-from mm_drake.control.task_space import SingularTaskJacobianError
+from mm_drake.control.task_space import SingularityDamping, SingularTaskJacobianError
 from mm_drake.dynamics.reduced import NotPositiveDefiniteError, SingularInputMatrixError
 from mm_drake.kinematics.scalar import Value
 from mm_drake.systems.controller import (
@@ -171,6 +171,11 @@ class _SampledController(LeafSystem):
     def period(self) -> float:
         """The control period h [s]."""
         return self._period
+
+    @property
+    def singularity_damping(self) -> SingularityDamping:
+        """The law's singularity damping (as ``TaskSpaceController``'s)."""
+        return self._law.damping
 
     @property
     def record_layout(self) -> RecordLayout:
