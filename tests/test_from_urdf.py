@@ -25,6 +25,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from mm_drake.analysis import verification as V
 from mm_drake.dynamics.mass_properties import ValidateUrdfStringMassProperties
+from mm_drake.dynamics.multibody import MultibodyDynamics
 from mm_drake.dynamics.reduced import ReducedDynamics
 from mm_drake.kinematics.bases import DifferentialDriveBase, OmnidirectionalBase
 from mm_drake.robots import (
@@ -197,11 +198,15 @@ def test_one_pass_inverse_dynamics_has_gravity_and_no_joint_damping(tiago, ridge
     b = D v̇ + C q̇ + g in one inverse-dynamics pass, gravity an applied force: it equals Drake's
     separate D, C q̇ and g, with no joint damping (TIAGo's URDF has up to 1000 N s/m on the
     torso: ~1e2 N at these rates), and the two-pass form (inverse dynamics minus τ_g) to
-    round-off. The paper's robot, on which gravity does no work, has neither pass."""
+    round-off. The paper's robot, on which gravity does no work, has neither pass. (Drake's
+    calls, rigid_body_terms="drake": the default rigid-body tree is tested against them in
+    test_rigid_body.py.)"""
     assert PioneerCyton5Dof().MakeMultibodyDynamics().CreateWorkspace().gravity_forces is None
     rng = np.random.default_rng(21)
     for robot in (tiago, ridgeback):
-        mb = robot.MakeMultibodyDynamics()
+        nominal = robot.MakeMultibodyDynamics()
+        mb = MultibodyDynamics(nominal.plant, end_effector=nominal.end_effector,
+                               position_order=nominal.position_order, rigid_body_terms="drake")
         ws, two_pass = mb.CreateWorkspace(), mb.CreateWorkspace()
         assert ws.gravity_forces is not None
         two_pass.gravity_forces = None

@@ -4,7 +4,7 @@ analytic law's command (eqs. 9-11), the reduced dynamics of eq. 8 as a linear eq
 (η̇, τ).
 
 - Reduced dynamics: ``M η̇ + m = Sᵀ E τ``, with ``M = Sᵀ D S`` and ``m = Sᵀ b``,
-  ``b = D Ṡη + C q̇ + g`` (one Drake call: ``MultibodyDynamics.MassMatrixAndInverseDynamics``),
+  ``b = D Ṡη + C q̇ + g`` (from ``MultibodyDynamics.MassMatrixAndInverseDynamics``),
   solved for τ as eq. 9 solves it: ``τ = T η̇ + t0``, ``T = (Sᵀ E)⁻¹ M``, ``t0 = (Sᵀ E)⁻¹ m``.
   Every (η̇, τ) the QP can choose lies on this affine set, so the QP's variable is η̇ and τ is
   eq. 9 at η̇ = the QP's acceleration: the dynamics hold exactly, not to a solver's tolerance.

@@ -73,9 +73,9 @@ class WheelLoads:
     order of the robot's ``wheel_joints``).
 
     The contacts come from the description (``BaseSupport``; one per link: a wheel is one
-    contact patch, its cylinder's two lowest ends merged), C from the dynamics' workspace
-    (``CalcCenterOfMassPositionInWorld`` of its context, which the QP's step has just set to
-    q: the controller's own masses, its mass scale included).
+    contact patch, its cylinder's two lowest ends merged), C at q and the weight from the
+    dynamics' workspace (``MultibodyDynamics.CalcCenterOfMassPositionInWorld``: the
+    controller's own masses, its mass scale included).
 
     Raises:
         ValueError: a robot without round ground contacts in its description, or whose driven
@@ -120,10 +120,10 @@ class WheelLoads:
         return np.array([loads[self._wheel == k].sum() for k in range(2)])
 
     def __call__(self, workspace: MultibodyWorkspace, q: npt.ArrayLike) -> np.ndarray:
-        plant = workspace.dynamics.plant
-        context = workspace.context
-        p_WC = plant.CalcCenterOfMassPositionInWorld(context)
-        weight = GRAVITY * plant.CalcTotalMass(context)
+        dynamics = workspace.dynamics
+        # Sets q in the workspace's context (the generated step does not write it).
+        p_WC = dynamics.CalcCenterOfMassPositionInWorld(q, workspace=workspace)
+        weight = GRAVITY * dynamics.plant.CalcTotalMass(workspace.context)
         x, y, phi = (q[i] for i in self._pose)
         c, s = np.cos(phi), np.sin(phi)
         dx, dy = p_WC[0] - x, p_WC[1] - y

@@ -16,6 +16,15 @@ Drake's read ``M(q) vdot + C(q, v) v = tau_g(q) + tau_applied``. Hence D = M,
 module returns the paper's g = -tau_g. The constraint A(q)^T qdot = 0 is not in the plant (Drake
 has no nonholonomic constraint); the reduction qdot = S(q) eta (eq. 8) is written elsewhere.
 
+Where D and b = D v̇ + C q̇ + g come from. The checked convenience methods (``CalcMassMatrix``,
+``CalcInverseDynamics``, ...) and the AutoDiffXd and symbolic dynamics call Drake. The float hot
+paths (:meth:`MultibodyDynamics.MassMatrixAndInverseDynamics` and
+:meth:`MultibodyDynamics.InverseDynamics`, through which eqs. 8 and 9 and the QP's step data
+get them) take them by default from the rigid-body tree read from this same plant
+(:mod:`mm_drake.dynamics.rigid_body`, checked against Drake when it is read), whose recursive
+algorithms the generated code then holds inline; ``rigid_body_terms="drake"`` (or the
+environment variable ``MM_DRAKE_RIGID_BODY_TERMS=drake``) makes them call Drake instead.
+
 Frames (monogram notation): W world, B the base (``base_link``), E the end effector
 (``end_effector``). ``X_WE`` is E's pose in W, ``Jq_V_WE_W`` E's spatial-velocity Jacobian with
 respect to qdot, expressed in W. Units are SI.
@@ -55,6 +64,7 @@ from mm_drake.dynamics.mass_properties import (
     ValidatePlantMassProperties,
     ValidateUrdfMassProperties,
 )
+from mm_drake.kinematics.scalar import TRACE
 
 if TYPE_CHECKING:
     import numpy.typing as npt
@@ -64,6 +74,8 @@ if TYPE_CHECKING:
     from mm_drake.kinematics.scalar import DrakeScalar, Scalar
 
 __all__ = [
+    "RIGID_BODY_TERMS",
+    "RIGID_BODY_TERMS_VARIABLE",
     "AddMobileManipulatorToBuilder",
     "CheckTimeStep",
     "LoadMobileManipulatorPlant",
@@ -73,6 +85,15 @@ __all__ = [
     "PositionNames",
     "ValidateMobileManipulatorPlant",
 ]
+
+#: Where the float hot paths take D and b = D v̇ + C q̇ + g from: ``"tree"``, the rigid-body
+#: tree read from the plant (:mod:`mm_drake.dynamics.rigid_body`), whose recursive algorithms
+#: are inlined into the generated code; ``"drake"``, Drake's ``CalcMassMatrix`` and
+#: ``CalcInverseDynamics``, called from it.
+RIGID_BODY_TERMS = ("tree", "drake")
+#: The environment variable choosing :data:`RIGID_BODY_TERMS` where ``MultibodyDynamics`` is
+#: given none (default ``"tree"``).
+RIGID_BODY_TERMS_VARIABLE = "MM_DRAKE_RIGID_BODY_TERMS"
 
 # Drake's type names of the joints whose one position is their one velocity.
 _SINGLE_DOF_JOINT_TYPES = ("prismatic", "revolute")
@@ -274,11 +295,13 @@ class MultibodyWorkspace:
     """
 
     __slots__ = ("dynamics", "context", "forces", "set_state", "mass_matrix", "inverse_dynamics",
-                 "gravity", "gravity_forces", "force_elements")
+                 "gravity", "gravity_forces", "force_elements", "mass_scale_row")
 
     def __init__(self, dynamics: MultibodyDynamics) -> None:
         plant = dynamics.plant
         self.dynamics = dynamics
+        # The mass scale as generated code reads it (a list of one float).
+        self.mass_scale_row = [dynamics.mass_scale]
         self.context = plant.CreateDefaultContext()
         dynamics._ApplyMassScale(self.context)
         self.forces = MultibodyForces_[dynamics.scalar_type](plant)
@@ -322,6 +345,14 @@ class MultibodyDynamics:
             is (default: the plant's own order). Must be a permutation of the plant's positions.
         mass_scale: every body's mass and inertia is this factor times the plant's default
             (model-error studies); > 0.
+        rigid_body_terms: where the float hot paths (:meth:`MassMatrixAndInverseDynamics` and
+            :meth:`InverseDynamics` on a float workspace, and the code generated from them) take
+            D and b from: ``"tree"``, the :class:`~mm_drake.dynamics.rigid_body.RigidBodyTree`
+            read from this plant (checked against it when built), its algorithms inlined into
+            the generated code; ``"drake"``, Drake's calls. None: the environment variable
+            ``MM_DRAKE_RIGID_BODY_TERMS``, default ``"tree"``. AutoDiffXd and symbolic dynamics
+            and the checked convenience methods (:meth:`CalcMassMatrix`, ...) always call
+            Drake.
 
     The object is immutable: :meth:`ScaleMassesAndInertias` returns a new one. It owns no
     evaluation state: every calculation writes into a :class:`MultibodyWorkspace`; the
@@ -334,7 +365,8 @@ class MultibodyDynamics:
 
     def __init__(self, plant: MultibodyPlant_, *, end_effector: str | None = None,
                  position_order: Sequence[int] | None = None, mass_scale: float = 1.0,
-                 _gravity_does_work: bool | None = None) -> None:
+                 rigid_body_terms: str | None = None,
+                 _gravity_does_work: bool | None = None, _tree=None) -> None:
         if isinstance(plant, MultibodyPlant_[float]):
             self._scalar_type = float
         elif isinstance(plant, MultibodyPlant_[AutoDiffXd]):
@@ -373,6 +405,17 @@ class MultibodyDynamics:
         self._local = threading.local()
         self._gravity = (_GravityDoesWork(plant) if _gravity_does_work is None
                          else bool(_gravity_does_work))
+        self._rigid_body_terms = _CheckRigidBodyTerms(rigid_body_terms)
+        self._tree = _tree
+        if self._tree is None and self._rigid_body_terms == "tree" and self._scalar_type is float:
+            from mm_drake.dynamics.rigid_body import RigidBodyTree
+
+            try:
+                self._tree = RigidBodyTree.FromPlant(plant, self._order)
+            except ValueError as e:
+                raise ValueError(
+                    f"{e} (rigid_body_terms='drake', or the environment variable "
+                    f"{RIGID_BODY_TERMS_VARIABLE}=drake, uses Drake's calls instead)") from e
 
     # --- Accessors -------------------------------------------------------------------------
     @property
@@ -420,16 +463,33 @@ class MultibodyDynamics:
         return self._gravity
 
     @property
+    def rigid_body_terms(self) -> str:
+        """``"tree"`` or ``"drake"``: where the float hot paths take D and b from (see the
+        constructor)."""
+        return self._rigid_body_terms
+
+    @property
+    def rigid_body_tree(self):
+        """The :class:`~mm_drake.dynamics.rigid_body.RigidBodyTree` read from the float plant
+        (unscaled; None with ``rigid_body_terms="drake"``)."""
+        return self._tree
+
+    @property
     def generated_code_key(self) -> tuple:
-        """What functions generated on these dynamics depend on beyond the model: the q order
-        and whether gravity does work (not the plant instance or its masses, which come with
-        the workspace)."""
+        """What functions generated on these dynamics depend on beyond the model: the q order,
+        whether gravity does work and where D and b come from (with the tree, its fingerprint;
+        not the mass scale, which comes with the workspace at run time, nor Drake's plant
+        instance)."""
+        if self._rigid_body_terms == "tree":
+            fingerprint = None if self._tree is None else self._tree.fingerprint
+            return (self._order, self._gravity, "tree", fingerprint)
         return (self._order, self._gravity)
 
     def _Derived(self, plant, mass_scale):
         return MultibodyDynamics(plant, end_effector=self._end_effector,
                                  position_order=self._order, mass_scale=mass_scale,
-                                 _gravity_does_work=self._gravity)
+                                 rigid_body_terms=self._rigid_body_terms,
+                                 _gravity_does_work=self._gravity, _tree=self._tree)
 
     def ToAutoDiffXd(self) -> MultibodyDynamics:
         """The same dynamics on ``plant.ToAutoDiffXd()`` (same mass scale, order, frames)."""
@@ -517,10 +577,18 @@ class MultibodyDynamics:
         applied forces is D v̇ + C q̇, without gravity: where gravity does work
         (:attr:`gravity_does_work`) it enters as an applied force (CalcForceElementsContribution,
         on a float plant whose only force element is gravity), else as a second pass
-        (CalcGravityGeneralizedForces). In traced code, one call."""
+        (CalcGravityGeneralizedForces). In traced code, one call.
+
+        With :attr:`rigid_body_terms` ``"tree"`` (the default), a float workspace's D and b
+        come from the rigid-body tree instead (its generated function), and traced code holds
+        the tree's algorithms themselves, the mass scale read from the workspace."""
         n = self._n
         if isinstance(workspace, Param):
             tape = workspace.tape
+            if self._rigid_body_terms == "tree":
+                return self._tree.MassMatrixAndInverseDynamics(
+                    x[:n], x[n:], vdot, TRACE, gravity=self._gravity,
+                    mass_scale=_TracedMassScale(workspace))
             name = "_mass_matrix_and_inverse_dynamics"
             tape.Bind(name, _FLOAT_CALLS[name][self._identity, self._gravity])
             out = tape.Call(name, [workspace, x, vdot], n * n + n, rows=[n] * (n + 1))
@@ -528,6 +596,10 @@ class MultibodyDynamics:
             D = [[out[min(i, j) * n + max(i, j)] for j in range(n)] for i in range(n)]
             return D, out[n * n:]
         ws = workspace
+        if self._rigid_body_terms == "tree" and self._scalar_type is float:
+            out = self._tree.MassMatrixAndInverseDynamicsFunction(self._gravity)(
+                x, vdot, ws.mass_scale_row)
+            return [list(out[i * n:(i + 1) * n]) for i in range(n)], list(out[n * n:])
         ws.set_state(ws.context, self._ToPlant(x))
         D = ws.mass_matrix(ws.context)
         b = _InverseDynamicsTerm(ws, self._VdotToPlant(vdot))
@@ -540,13 +612,22 @@ class MultibodyDynamics:
                         vdot: Sequence[Scalar]) -> list[Scalar]:
         """b = D v̇ + C q̇ + g at the state x = [q; q̇] (model order): one write of the state
         and ONE inverse-dynamics pass (CalcInverseDynamics; gravity as in
-        :meth:`MassMatrixAndInverseDynamics`). In traced code, one call."""
+        :meth:`MassMatrixAndInverseDynamics`). In traced code, one call; with the rigid-body
+        tree, its recursive Newton-Euler algorithm."""
         if isinstance(workspace, Param):
             tape = workspace.tape
+            if self._rigid_body_terms == "tree":
+                n = self._n
+                return self._tree.InverseDynamics(x[:n], x[n:], vdot, TRACE,
+                                                  gravity=self._gravity,
+                                                  mass_scale=_TracedMassScale(workspace))
             name = "_inverse_dynamics"
             tape.Bind(name, _FLOAT_CALLS[name][self._identity, self._gravity])
             return tape.Call(name, [workspace, x, vdot], self._n)
         ws = workspace
+        if self._rigid_body_terms == "tree" and self._scalar_type is float:
+            return list(self._tree.InverseDynamicsFunction(self._gravity)(
+                x, vdot, ws.mass_scale_row))
         ws.set_state(ws.context, self._ToPlant(x))
         b = _InverseDynamicsTerm(ws, self._VdotToPlant(vdot))
         return (b if self._identity else b[self._from_plant]).tolist()
@@ -715,6 +796,16 @@ class MultibodyDynamics:
                 self._FromPlantVector(plant.CalcBiasTerm(context)),
                 -self._FromPlantVector(plant.CalcGravityGeneralizedForces(context)))
 
+    def CalcCenterOfMassPositionInWorld(self, q: npt.ArrayLike, *,
+                                        workspace: MultibodyWorkspace | None = None
+                                        ) -> np.ndarray:
+        """p_WC, the robot's centre of mass in the world at q (Drake's
+        ``CalcCenterOfMassPositionInWorld``, with the workspace's masses: its mass scale
+        changes none of it)."""
+        ws = self.Workspace(workspace)
+        context = self._SetQ(ws, q)
+        return self._plant.CalcCenterOfMassPositionInWorld(context)
+
     # --- Kinematics ------------------------------------------------------------------------
     def CalcFramePose(self, q: npt.ArrayLike, frame_name: str | None = None, *,
                       workspace: MultibodyWorkspace | None = None) -> RigidTransform_:
@@ -843,6 +934,30 @@ _FLOAT_CALLS = {
         (False, True): _InverseDynamicsReordered,
     },
 }
+
+
+def _MassScaleRow(ws):
+    """The workspace's mass scale, as traced code calls it."""
+    return ws.mass_scale_row
+
+
+def _TracedMassScale(workspace: Param):
+    """The mass scale of the workspace a generated function is given, read at run time (one
+    function serves every mass scale)."""
+    tape = workspace.tape
+    tape.Bind("_mass_scale", _MassScaleRow)
+    return tape.Call("_mass_scale", [workspace], 1)[0]
+
+
+def _CheckRigidBodyTerms(value) -> str:
+    source = "rigid_body_terms"
+    if value is None:
+        value = os.environ.get(RIGID_BODY_TERMS_VARIABLE, "tree").strip().lower() or "tree"
+        source = f"the environment variable {RIGID_BODY_TERMS_VARIABLE}"
+    if value not in RIGID_BODY_TERMS:
+        raise ValueError(f"{source} must be 'tree' (the rigid-body tree read from the plant, in "
+                         f"the generated code) or 'drake' (Drake's calls); got {value!r}")
+    return value
 
 
 def _GravityDoesWork(plant, samples: int = 8) -> bool:

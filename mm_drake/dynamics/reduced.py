@@ -12,9 +12,12 @@ De Luca and Oriolo):
 
     q̇ = S η,    η̇ = M⁻¹ (Sᵀ E τ − m),    M = Sᵀ D S,    m = Sᵀ ((D Ṡ + C S) η + g).
 
-``m`` comes from ONE Drake call: ``CalcInverseDynamics`` with the known acceleration Ṡη returns
-``D Ṡη + C q̇ + g`` at (q, q̇ = S η). Eq. 9, τ = (Sᵀ E)⁻¹ (m + M a), is likewise one call with the
-known acceleration Ṡη + S a: (Sᵀ E)⁻¹ Sᵀ (D (Ṡη + S a) + C q̇ + g), no mass matrix.
+``m`` comes from ONE inverse-dynamics pass: with the known acceleration Ṡη it returns
+``D Ṡη + C q̇ + g`` at (q, q̇ = S η). Eq. 9, τ = (Sᵀ E)⁻¹ (m + M a), is likewise one pass with the
+known acceleration Ṡη + S a: (Sᵀ E)⁻¹ Sᵀ (D (Ṡη + S a) + C q̇ + g), no mass matrix. (The pass
+and D are the rigid-body tree's recursive algorithms in the generated float code, Drake's
+``CalcInverseDynamics`` and ``CalcMassMatrix`` otherwise: see
+:meth:`~mm_drake.dynamics.multibody.MultibodyDynamics.MassMatrixAndInverseDynamics`.)
 
 The input matrix E (n × m) defaults to S, so τ = (F, τ_φ, arm torques) for a differential drive:
 a force along the heading, a torque about the base's vertical axis, the arm's joint torques.
@@ -28,7 +31,7 @@ One implementation per equation. Each equation is ONE function below (:func:`Eta
 :func:`InverseDynamicsTorque`, :func:`ConstraintForce`, :func:`ConstrainedDynamics`, ...),
 written on lists of scalars of any kind: ``ReducedDynamics`` runs it on AutoDiffXd and
 Expression, and for floats runs the function :mod:`mm_drake.codegen` generates from it (traced
-once; the Drake calls inlined). The tests compare the generated functions with the generic ones
+once; the rigid-body terms inlined). The tests compare the generated functions with the generic ones
 run on floats.
 
 Evaluation state. A ``ReducedDynamics`` owns none: every evaluation writes into a
@@ -210,8 +213,8 @@ def _StE(S, E_rows, E_is_S):
 
 
 def _ReducedTerms(model, multibody, ws, q, eta, kind):
-    """S rows, q̇ = S η, D rows and b = D Ṡη + C q̇ + g (one write of the state, two Drake
-    calls)."""
+    """S rows, q̇ = S η, D rows and b = D Ṡη + C q̇ + g (one kinematics pass: the rigid-body
+    tree's, or one write of Drake's state and two calls)."""
     S, Sd_eta = model.SAndSdotEta(q, eta, kind)
     qdot = MatVec(S, eta)
     D, b = multibody.MassMatrixAndInverseDynamics(ws, list(q) + qdot, Sd_eta)
@@ -276,7 +279,7 @@ def ConstraintForce(model: MobileManipulatorModel, multibody: MultibodyDynamics,
                     tau: Sequence[Scalar], kind: ScalarKind) -> list[Scalar]:
     """λ (k,) of eq. 7 along the reduced dynamics: with q̈ = S η̇ + Ṡη from eq. 8 the residual
     D q̈ + C q̇ + g − E τ = D S η̇ + b − E τ lies in the range of A, and λ = (AᵀA)⁻¹ Aᵀ (that
-    residual). No second Drake call."""
+    residual). No second inverse-dynamics pass."""
     if model.num_constraints() == 0:
         return []
     _, etadot, (S, D, b, E_tau) = EtaDot(model, multibody, E, ws, q, eta, tau, kind)

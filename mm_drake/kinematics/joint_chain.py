@@ -47,7 +47,8 @@ from mm_drake.kinematics.scalar import SinCosFor, SnapTrig
 if TYPE_CHECKING:
     import numpy.typing as npt
 
-__all__ = ["ChainJoint", "JointChain", "PlanarBaseJoints"]
+__all__ = ["AxisConsts", "ChainJoint", "CoordinateAxis", "JointChain", "PlanarBaseJoints",
+           "Rodrigues", "TimesRotK"]
 
 _KIND_ALIASES = {"revolute": REVOLUTE, "r": REVOLUTE, "prismatic": PRISMATIC, "p": PRISMATIC}
 
@@ -199,8 +200,9 @@ def _CoordinateRotation(R):
     return None
 
 
-def _CoordinateAxis(axis):
-    """(m, ±1.0) if the unit axis is exactly ±e_m after snapping, else None."""
+def CoordinateAxis(axis):
+    """(m, ±1.0) if the unit axis is exactly ±e_m after snapping, else None (a joint about it
+    needs no Rodrigues term: :func:`TimesRotK`; also used by the rigid-body tree)."""
     snapped = [SnapConstant(v) for v in axis]
     nonzero = [m for m in range(3) if snapped[m] != 0.0]
     if len(nonzero) == 1 and abs(snapped[nonzero[0]]) == 1.0:
@@ -243,7 +245,7 @@ class _Rotation:
         if self._IsPlainP():
             return self.P
         c, s = self._CosSin()
-        return _TimesRotK(self.P, self.k, c, s, self.ops)
+        return TimesRotK(self.P, self.k, c, s, self.ops)
 
     def Flush(self):
         """Multiplies Rot_k(Θ) into P."""
@@ -309,7 +311,7 @@ class _Rotation:
             return u
         self.Flush()
         u = self.ops.MatVec(self.P, axis_consts.axis)
-        self.P = self.ops.MatMul(self.P, _Rodrigues(axis_consts, angle, self.ops, self.sin,
+        self.P = self.ops.MatMul(self.P, Rodrigues(axis_consts, angle, self.ops, self.sin,
                                                     self.cos))
         return u
 
@@ -322,8 +324,9 @@ class _Rotation:
         return self.Times(axis)
 
 
-def _TimesRotK(P, k, c, s, ops):
-    """P · Rot_k with cos c and sin s: columns i, j = k+1, k+2 mix, column k stays."""
+def TimesRotK(P, k, c, s, ops):
+    """P · Rot_k with cos c and sin s (row-major lists; ``ops`` the chains' scalar operations):
+    columns i, j = k+1, k+2 mix, column k stays."""
     i, j = (k + 1) % 3, (k + 2) % 3
     mul, add, sub = ops.mul, ops.add, ops.sub
     out = list(P)
@@ -334,8 +337,9 @@ def _TimesRotK(P, k, c, s, ops):
     return out
 
 
-class _AxisConsts:
-    """A general unit axis a and the products a_i a_j Rodrigues' formula needs."""
+class AxisConsts:
+    """A general unit axis a and the products a_i a_j Rodrigues' formula needs (snapped), for
+    :func:`Rodrigues`."""
 
     __slots__ = ("axis", "aa")
 
@@ -345,7 +349,7 @@ class _AxisConsts:
         self.aa = [[SnapConstant(a[r] * a[c]) for c in range(3)] for r in range(3)]
 
 
-def _Rodrigues(ax: _AxisConsts, angle, ops, sin, cos):
+def Rodrigues(ax: AxisConsts, angle, ops, sin, cos):
     """Rot(a, angle) = c I + s [a]× + (1 - c) a aᵀ, row-major, skipping zero constants."""
     c, s = cos(angle), sin(angle)
     t = ops.sub(1.0, c)
@@ -372,8 +376,8 @@ class _JointConsts:
 
     def __init__(self, joint: ChainJoint):
         self.fixed = _Fixed(joint.X_PJ)
-        self.coord = _CoordinateAxis(joint.axis)
-        self.axis = _AxisConsts(joint.axis)
+        self.coord = CoordinateAxis(joint.axis)
+        self.axis = AxisConsts(joint.axis)
         self.revolute = joint.is_revolute
 
 
