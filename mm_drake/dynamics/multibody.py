@@ -92,7 +92,8 @@ __all__ = [
 #: ``CalcInverseDynamics``, called from it.
 RIGID_BODY_TERMS = ("tree", "drake")
 #: The environment variable choosing :data:`RIGID_BODY_TERMS` where ``MultibodyDynamics`` is
-#: given none (default ``"tree"``).
+#: given none (default ``"tree"``). It is read when the dynamics are built, and a robot builds
+#: its own once: set it before making the robot.
 RIGID_BODY_TERMS_VARIABLE = "MM_DRAKE_RIGID_BODY_TERMS"
 
 # Drake's type names of the joints whose one position is their one velocity.
