@@ -71,6 +71,7 @@ if TYPE_CHECKING:
     from pydrake.geometry import SceneGraph
     from pydrake.math import RigidTransform_
 
+    from mm_drake.dynamics.rigid_body import RigidBodyTree
     from mm_drake.kinematics.scalar import DrakeScalar, Scalar
 
 __all__ = [
@@ -367,7 +368,8 @@ class MultibodyDynamics:
     def __init__(self, plant: MultibodyPlant_, *, end_effector: str | None = None,
                  position_order: Sequence[int] | None = None, mass_scale: float = 1.0,
                  rigid_body_terms: str | None = None,
-                 _gravity_does_work: bool | None = None, _tree=None) -> None:
+                 _gravity_does_work: bool | None = None,
+                 _tree: RigidBodyTree | None = None) -> None:
         if isinstance(plant, MultibodyPlant_[float]):
             self._scalar_type = float
         elif isinstance(plant, MultibodyPlant_[AutoDiffXd]):
@@ -470,7 +472,7 @@ class MultibodyDynamics:
         return self._rigid_body_terms
 
     @property
-    def rigid_body_tree(self):
+    def rigid_body_tree(self) -> RigidBodyTree | None:
         """The :class:`~mm_drake.dynamics.rigid_body.RigidBodyTree` read from the float plant
         (unscaled; None with ``rigid_body_terms="drake"``)."""
         return self._tree

@@ -282,7 +282,7 @@ class RigidBodyTree:
         """A hash of every number of the tree: what code generated from it depends on."""
         return self._fingerprint
 
-    def __repr__(self):
+    def __repr__(self) -> str:
         return (f"RigidBodyTree(n={self._n}, mass={sum(m.mass for m in self._mobilizers):.6g} "
                 f"kg, fingerprint={self._fingerprint!r})")
 

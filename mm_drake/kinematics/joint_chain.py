@@ -26,7 +26,7 @@ only, so the same code traces to straight-line code.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -45,7 +45,11 @@ from mm_drake.kinematics.kinematic_chain import (
 from mm_drake.kinematics.scalar import SinCosFor, SnapTrig
 
 if TYPE_CHECKING:
+    from types import SimpleNamespace
+
     import numpy.typing as npt
+
+    from mm_drake.kinematics.scalar import Scalar
 
 __all__ = ["AxisConsts", "ChainJoint", "CoordinateAxis", "JointChain", "PlanarBaseJoints",
            "Rodrigues", "TimesRotK"]
@@ -200,7 +204,7 @@ def _CoordinateRotation(R):
     return None
 
 
-def CoordinateAxis(axis):
+def CoordinateAxis(axis: Sequence[float]) -> tuple[int, float] | None:
     """(m, ±1.0) if the unit axis is exactly ±e_m after snapping, else None (a joint about it
     needs no Rodrigues term: :func:`TimesRotK`; also used by the rigid-body tree)."""
     snapped = [SnapConstant(v) for v in axis]
@@ -324,7 +328,8 @@ class _Rotation:
         return self.Times(axis)
 
 
-def TimesRotK(P, k, c, s, ops):
+def TimesRotK(P: Sequence[Scalar], k: int, c: Scalar, s: Scalar,
+              ops: SimpleNamespace) -> list[Scalar]:
     """P · Rot_k with cos c and sin s (row-major lists; ``ops`` the chains' scalar operations):
     columns i, j = k+1, k+2 mix, column k stays."""
     i, j = (k + 1) % 3, (k + 2) % 3
@@ -343,13 +348,14 @@ class AxisConsts:
 
     __slots__ = ("axis", "aa")
 
-    def __init__(self, axis):
+    def __init__(self, axis: Sequence[float]) -> None:
         self.axis = [SnapConstant(v) for v in axis]
         a = self.axis
         self.aa = [[SnapConstant(a[r] * a[c]) for c in range(3)] for r in range(3)]
 
 
-def Rodrigues(ax: AxisConsts, angle, ops, sin, cos):
+def Rodrigues(ax: AxisConsts, angle: Scalar, ops: SimpleNamespace,
+              sin: Callable[[Scalar], Scalar], cos: Callable[[Scalar], Scalar]) -> list[Scalar]:
     """Rot(a, angle) = c I + s [a]× + (1 - c) a aᵀ, row-major, skipping zero constants."""
     c, s = cos(angle), sin(angle)
     t = ops.sub(1.0, c)
