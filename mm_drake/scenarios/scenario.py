@@ -29,7 +29,9 @@ A TOML scenario file (every field optional; the defaults are the class's)::
 Trajectories are named by ``kind`` (``"circle"``, ``"lemniscate"``, ``"point_to_point"``,
 ``"waypoints"``, ``"constant"``, and for the task ``"pose_so3"`` ``"pose_circle"`` and
 ``"pose_point_to_point"``, rotations as nested tuples of rows) with the keyword arguments of the
-class in :mod:`mm_drake.trajectories`; the scenario's duration is passed on unless given.
+class in :mod:`mm_drake.trajectories`; ``"filtered_targets"`` is a teleoperated target's filtered
+reference (:class:`mm_drake.reference_filter.FilteredTargets`, what ``mm-drake teleop`` saves to
+replay a session); the scenario's duration is passed on unless given.
 
 ``relative = true`` places the trajectory at the robot's start: its postures are offsets from
 where q0 puts the end effector (q0 itself, also when ``initial_task_error`` is given):
@@ -92,6 +94,7 @@ from mm_drake.files import (
 )
 from mm_drake.kinematics.scalar import FLOAT
 from mm_drake.kinematics.so3 import ExpSO3, LogSO3
+from mm_drake.reference_filter import FilteredTargets
 from mm_drake.validation import CheckedKeywords, FiniteVector, NonNegative, Positive, RealNumber
 
 if TYPE_CHECKING:
@@ -114,9 +117,10 @@ TRAJECTORY_KINDS = {
     "constant": _trajectories.Constant,
     "pose_circle": _trajectories.PoseCircle,
     "pose_point_to_point": _trajectories.PosePointToPoint,
+    "filtered_targets": FilteredTargets,
 }
 
-_DURATION_KINDS = ("circle", "lemniscate", "constant", "pose_circle")
+_DURATION_KINDS = ("circle", "lemniscate", "constant", "pose_circle", "filtered_targets")
 #: The keys of each kind's postures that ``relative = true`` shifts by r(q0).
 _RELATIVE_KEYS = {"point_to_point": ("r0", "r1"), "waypoints": ("points",), "constant": ("r",)}
 #: The pose kinds' keys that ``relative = true`` reads as offsets from X_WE(q0).
@@ -424,9 +428,12 @@ class Scenario:
             f"{_INITIAL_POSTURE_ITERATIONS} Gauss-Newton steps is "
             f"{float(np.max(np.abs(residual))):.3g}); give a smaller error or another q0")
 
-    def Build(self, robot: Robot | None = None) -> ClosedLoop:
+    def Build(self, robot: Robot | None = None,
+              trajectory: DesiredTrajectory | None = None) -> ClosedLoop:
         """The closed loop (``BuildClosedLoop``) of the scenario, on ``robot`` if given (one
-        already made by :meth:`MakeRobot`, to build several loops on it)."""
+        already made by :meth:`MakeRobot`, to build several loops on it), tracking
+        ``trajectory`` if given instead of the scenario's own (a live session's, which grows
+        while it runs: ``mm_drake.teleop``)."""
         from mm_drake.systems.closed_loop import BuildClosedLoop
 
         robot = robot or self.MakeRobot()
@@ -438,8 +445,10 @@ class Scenario:
             sampled = {"controller": "qp", "qp": self.QpOptions(), "scene": self.MakeScene()}
         elif self.control_period is not None:
             sampled = {"control_period": self.control_period}
+        if trajectory is None:
+            trajectory = self.MakeTrajectory(robot.model)
         return BuildClosedLoop(
-            robot, self.MakeTrajectory(robot.model), Kp, Kd,
+            robot, trajectory, Kp, Kd,
             controller_dynamics=controller_dynamics, null_space=self.null_space,
             null_space_damping=self.null_space_damping,
             manipulability_gain=self.manipulability_gain, log_period=self.log_period,

@@ -68,7 +68,10 @@ __all__ = [
     "SimulationResult",
     "SimulationBudgetError",
     "BuildClosedLoop",
+    "CollectResult",
+    "RunStart",
     "Simulate",
+    "StartRun",
 ]
 
 #: Logging period [s] (100 Hz: resolves the closed loop's fastest designed mode, ~2 rad/s in the
@@ -300,7 +303,8 @@ def BuildClosedLoop(robot: Robot, trajectory: Trajectory, Kp: npt.ArrayLike, Kd:
 
     Raises:
         ValueError: the trajectory's size is not the model's p, a trajectory without angular
-            rates for the task ``"pose_so3"`` (it needs a ``PoseTrajectory`` or a ``Constant``),
+            rates for the task ``"pose_so3"`` (it needs a ``PoseTrajectory``, a ``Constant`` or a
+            ``reference_filter.FilteredTargets`` with its rotation rows),
             a bad log period, or any error of the systems' constructors (gains, options).
     """
     if not isinstance(robot, Robot):
@@ -426,9 +430,19 @@ def _ControllerChoice(controller, control_period, qp, scene, desired_input):
 
 def _CheckRotationRates(trajectory, model):
     """A task with rotation rows (``"pose_so3"``) reads ω_d and ω̇_d in the trajectory's rate
-    rows: only a PoseTrajectory gives them (or a Constant, whose rates are zero)."""
+    rows: only a PoseTrajectory gives them (or a Constant, whose rates are zero, or a
+    FilteredTargets that filters those rows on SO(3))."""
+    from mm_drake.reference_filter import FilteredTargets
     from mm_drake.trajectories import Constant, PoseTrajectory
 
+    if isinstance(trajectory, FilteredTargets):
+        if tuple(trajectory.rotation_rows) != tuple(model.task.rotation_rows):
+            raise ValueError(
+                f"the task {model.task.name!r} has the rotation rows "
+                f"{list(model.task.rotation_rows)} but {trajectory!r} filters the rows "
+                f"{list(trajectory.rotation_rows)} on SO(3); build it with rotation_rows="
+                f"{list(model.task.rotation_rows)}")
+        return
     if not model.task.rotation_rows or isinstance(trajectory, (PoseTrajectory, Constant)):
         return
     raise ValueError(
@@ -713,17 +727,8 @@ def Simulate(closed_loop: ClosedLoop, duration: float, *, q0: npt.ArrayLike,
     Warns:
         mm_drake.robots.limits.LimitWarning: what ``limits`` does not refuse (above).
     """
-    model = closed_loop.model
-    n, m = model.num_positions(), model.num_actuators()
     duration = Positive("duration", duration, "s")
-    q0 = FiniteVector("q0", q0, n, model.position_names())
-    eta0 = (np.zeros(m) if eta0 is None else
-            FiniteVector("eta0", eta0, m, model.actuator_velocity_names()))
-    schemes = GetIntegrationSchemes()
-    if integrator not in schemes:
-        raise ValueError(f"unknown integrator {integrator!r}; Drake's schemes are {schemes}")
-    accuracy = Positive("accuracy", accuracy, "the integrator's relative accuracy")
-    max_step = DEFAULT_MAX_STEP if max_step is None else Positive("max_step", max_step, "s")
+    run_options = _RunOptions(closed_loop, q0, eta0, integrator, accuracy, max_step)
     if progress is not None and not callable(progress):
         raise ValueError(f"progress must be a callable (t, duration); got {progress!r}")
     max_evaluations = _Budget("max_derivative_evaluations", max_derivative_evaluations, int)
@@ -741,27 +746,9 @@ def Simulate(closed_loop: ClosedLoop, duration: float, *, q0: npt.ArrayLike,
                 f"values ({trajectory!r})"
             )
 
-    robot = closed_loop.robot
-    accepted = StartProblems(robot, q0)
-    Enforce(accepted, limits, "start")
-    controller_limits = getattr(closed_loop.controller, "actuator_limits", None)
-    if controller_limits is not None:
-        gravity = GravityProblems(robot, q0, controller_limits, closed_loop.plant_dynamics)
-        Enforce(gravity, limits, "before_run")
-        accepted += gravity
-
-    diagram = closed_loop.diagram
-    simulator = Simulator(diagram)
+    start = _StartRun(closed_loop, run_options, limits)
+    diagram, simulator, ig = closed_loop.diagram, start.simulator, start.integrator
     context = simulator.get_mutable_context()
-    context.SetTime(0.0)
-    plant_context = closed_loop.plant.GetMyMutableContextFromRoot(context)
-    plant_context.get_mutable_continuous_state_vector().SetFromVector(
-        np.concatenate([q0, eta0]))
-    ig = ResetIntegratorFromFlags(simulator, integrator, max_step)
-    GuardAgainstStaleCaches(context, integrator)
-    error_controlled = integrator not in _FIXED_STEP_SCHEMES
-    if error_controlled:
-        ig.set_target_accuracy(accuracy)
     # The monitor's view of the run: when AdvanceTo started, and which budget stopped it.
     run = {"start": None, "exceeded": None}
     if progress is not None or max_evaluations is not None or max_wall_time is not None:
@@ -798,7 +785,93 @@ def Simulate(closed_loop: ClosedLoop, duration: float, *, q0: npt.ArrayLike,
             f"the accuracy, simulate less, or raise the budget ({name}=None lifts it)",
             time=t, duration=duration, derivative_evaluations=evaluations, wall_time=wall,
             budget=(name, value))
+    return CollectResult(closed_loop, start, duration=duration, wall=wall, init_wall=init_wall)
 
+
+@dataclass
+class RunStart:
+    """A closed loop's ``Simulator`` set up for a run (:func:`StartRun`; not initialized): its
+    integrator and settings, and the limit problems accepted at the start (``limits`` mode)."""
+
+    simulator: Simulator
+    integrator: object
+    integrator_name: str
+    accuracy: float
+    max_step: float
+    limits: str
+    accepted: list
+
+
+def _RunOptions(closed_loop, q0, eta0, integrator, accuracy, max_step):
+    """The start and the integrator's settings, checked: (q0, eta0, integrator, accuracy,
+    max_step)."""
+    model = closed_loop.model
+    n, m = model.num_positions(), model.num_actuators()
+    q0 = FiniteVector("q0", q0, n, model.position_names())
+    eta0 = (np.zeros(m) if eta0 is None else
+            FiniteVector("eta0", eta0, m, model.actuator_velocity_names()))
+    schemes = GetIntegrationSchemes()
+    if integrator not in schemes:
+        raise ValueError(f"unknown integrator {integrator!r}; Drake's schemes are {schemes}")
+    accuracy = Positive("accuracy", accuracy, "the integrator's relative accuracy")
+    max_step = DEFAULT_MAX_STEP if max_step is None else Positive("max_step", max_step, "s")
+    return q0, eta0, integrator, accuracy, max_step
+
+
+def StartRun(closed_loop: ClosedLoop, *, q0: npt.ArrayLike, eta0: npt.ArrayLike | None = None,
+             integrator: str = "runge_kutta3", accuracy: float = 1e-6,
+             max_step: float | None = None, limits: str = "default") -> RunStart:
+    """What :func:`Simulate` does before it runs (the same checks, arguments and limits): a
+    ``Simulator`` of ``closed_loop``'s diagram at t = 0 from (q0, eta0), its integrator set up,
+    the start checked against the limits of the robot's description. A caller that advances
+    the simulator itself (a live session, ``mm_drake.teleop``) calls ``Initialize`` and
+    ``AdvanceTo`` and then :func:`CollectResult`; the run is then the one ``Simulate`` makes.
+
+    Raises:
+        ValueError, LimitError: as :func:`Simulate`.
+    """
+    return _StartRun(closed_loop, _RunOptions(closed_loop, q0, eta0, integrator, accuracy,
+                                              max_step), CheckLimitMode(limits, "StartRun"))
+
+
+def _StartRun(closed_loop, options, limits) -> RunStart:
+    q0, eta0, integrator, accuracy, max_step = options
+    robot = closed_loop.robot
+    accepted = StartProblems(robot, q0)
+    Enforce(accepted, limits, "start", stacklevel=4)  # the caller of Simulate/StartRun
+    controller_limits = getattr(closed_loop.controller, "actuator_limits", None)
+    if controller_limits is not None:
+        gravity = GravityProblems(robot, q0, controller_limits, closed_loop.plant_dynamics)
+        Enforce(gravity, limits, "before_run", stacklevel=4)
+        accepted += gravity
+
+    simulator = Simulator(closed_loop.diagram)
+    context = simulator.get_mutable_context()
+    context.SetTime(0.0)
+    plant_context = closed_loop.plant.GetMyMutableContextFromRoot(context)
+    plant_context.get_mutable_continuous_state_vector().SetFromVector(
+        np.concatenate([q0, eta0]))
+    ig = ResetIntegratorFromFlags(simulator, integrator, max_step)
+    GuardAgainstStaleCaches(context, integrator)
+    if integrator not in _FIXED_STEP_SCHEMES:
+        ig.set_target_accuracy(accuracy)
+    return RunStart(simulator=simulator, integrator=ig, integrator_name=integrator,
+                    accuracy=accuracy, max_step=max_step, limits=limits, accepted=accepted)
+
+
+def CollectResult(closed_loop: ClosedLoop, start: RunStart, *, duration: float, wall: float,
+                  init_wall: float = 0.0) -> SimulationResult:
+    """The :class:`SimulationResult` of the run ``start`` (:func:`StartRun`) once its
+    simulator has advanced to its end: the logs, every signal at the logged samples
+    (``ClosedLoop.CalcSignals``), the statistics (``duration`` [s] simulated, ``wall`` [s] the
+    wall-clock time it took, ``init_wall`` [s] the ``Initialize``'s) and the limit report,
+    enforced in the run's ``limits`` mode (as :func:`Simulate` does after its run)."""
+    model = closed_loop.model
+    n = model.num_positions()
+    context = start.simulator.get_mutable_context()
+    ig, integrator, accuracy = start.integrator, start.integrator_name, start.accuracy
+    max_step, accepted, limits = start.max_step, start.accepted, start.limits
+    error_controlled = integrator not in _FIXED_STEP_SCHEMES
     records = None
     if closed_loop.loggers:
         logs = {key: logger.FindLog(context) for key, logger in closed_loop.loggers.items()}
@@ -885,7 +958,7 @@ def Simulate(closed_loop: ClosedLoop, duration: float, *, q0: npt.ArrayLike,
         support_margin=None if support is None else support.com_margin,
         zmp_margin=None if support is None else support.zmp_margin, limits=report,
         controller_records=records)
-    Enforce(report.Describe(), limits, "run", report=report, result=result)
+    Enforce(report.Describe(), limits, "run", report=report, result=result, stacklevel=4)
     return result
 
 
