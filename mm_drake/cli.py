@@ -21,6 +21,9 @@ Subcommands:
   simulation, ``mm_drake.contact``) on a circle driven from rest, or on a scenario file's run:
   comparison figures and a JSON summary (prediction error, slip, λ against the contact forces,
   odometry drift, the friction budget, the cost).
+- ``teleop``: the robot driven from the browser in real time (``mm_drake.teleop``): a live
+  Meshcat page whose sliders move the end effector's target, the whole-body QP by default;
+  the session saved as a run with the scenario file that replays it.
 - ``campaign``: a Monte Carlo campaign file (``mm_drake.campaigns``) on one core, local worker
   processes or a Dask cluster, with a progress bar; resumable; a report with figures.
 
@@ -161,6 +164,17 @@ def _Gains(text):
     return values[0] if len(values) == 1 else values
 
 
+def _Port(text):
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if not 0 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"expected a port number in [0, 65535] (0: any free "
+                                         f"port); got {text!r}")
+    return value
+
+
 def _NonNegativeFloat(text):
     try:
         value = float(text)
@@ -298,11 +312,12 @@ def MakeWheelLevelRobot(spec: str, **options: object) -> Robot:
 _TRAJECTORIES = ("circle", "lemniscate")
 
 
-def _AddControllerArguments(p, compare=False, animate=False):
+def _AddControllerArguments(p, compare=False, animate=False, default=None):
     keeps = ("the robot's effort, speed and joint limits and the friction budget of --mu" if
              compare else "the robot's effort, speed and joint limits and a scene's distances")
-    default = ("analytic, or the scenario file's" if compare else
-               "the scenario's, analytic for the robots' own and default runs")
+    if default is None:
+        default = ("analytic, or the scenario file's" if compare else
+                   "the scenario's, analytic for the robots' own and default runs")
     p.add_argument("--controller", default=None, choices=["analytic", "qp"],
                    help=f"the controller: analytic (eqs. 9-11) or qp (the whole-body QP that "
                         f"keeps {keeps}) (default: <{default}>)", action=_StoreExplicit)
@@ -436,6 +451,40 @@ def BuildParser() -> argparse.ArgumentParser:
                         "Meshcat")
     p.add_argument("--out", default="out/compare_physics",
                    help="output folder (default: %(default)s)")
+
+    p = sub.add_parser("teleop", help="drive the robot from the browser, in real time (a live "
+                                      "Meshcat page), and save the session as a replayable run")
+    _AddRobotArgument(p, "start from the scenario file FILE: its robot, start, gains, controller "
+                         "and scene (its trajectory is not used; the options given replace its "
+                         "fields) (default: <the robot's run's start and gains>)")
+    p.add_argument("--kp", type=_Gains, default=None,
+                   help="K_p: a number (times I) or p comma-separated numbers (default: <the "
+                        "scenario's>: 4 for the robots' runs)", action=_StoreExplicit)
+    p.add_argument("--kd", type=_Gains, default=None,
+                   help="K_d: a number or p comma-separated numbers (default: <the "
+                        "scenario's>: 4 for the robots' runs)", action=_StoreExplicit)
+    _AddControllerArguments(p, default="qp; the analytic law is sampled at the QP's period")
+    p.add_argument("--port", type=_Port, default=None,
+                   help="the page's port, on localhost only (default: <the first free port "
+                        "from 7000>; 0: any free port)")
+    p.add_argument("--duration", type=_PositiveFloat, default=None,
+                   help="end the session after this much simulated time, s (default: <none: "
+                        "the page's Stop button or Ctrl-C ends it>)")
+    p.add_argument("--realtime-rate", type=_PositiveFloat, default=1.0,
+                   help="simulated seconds per wall-clock second (default: %(default)s)")
+    p.add_argument("--filter-frequency", type=_PositiveFloat, default=2.0,
+                   help="omega [rad/s] of the critically damped filter that turns the target "
+                        "into the desired motion (default: %(default)s: 99 %% of a step in "
+                        "3.3 s)")
+    p.add_argument("--frame-rate", type=_PositiveFloat, default=1.0 / 0.032,
+                   help="page updates per second of simulated time (rounded to whole control "
+                        "periods); lower it for a browser that cannot keep up, e.g. software "
+                        "rendering (default: 31.25, one every 32 ms)")
+    p.add_argument("--out", default="out/teleop",
+                   help="where the session is saved: scenario.yaml (replays it), "
+                        "simulation.npz/.csv, summary.json (default: %(default)s)")
+    p.add_argument("--html", default=None,
+                   help="also write a Meshcat recording of the session to this .html file")
 
     p = sub.add_parser("campaign", help="run a Monte Carlo campaign file (resumable) and "
                                         "write its results, report and figures")
@@ -1319,9 +1368,51 @@ def _CmdCampaign(args: argparse.Namespace) -> int:
     return 0
 
 
+def _CmdTeleop(args: argparse.Namespace) -> int:
+    """A live session (``mm_drake.teleop``): the robot's (or the scenario file's) start and
+    controller, the QP unless --controller says otherwise; the page's URL first, then the
+    session until Stop, Ctrl-C or --duration; then the saved run and how to replay it."""
+    from mm_drake.scenarios.paper_example import QpSummary
+    from mm_drake.teleop import SESSION_FILES, TeleopSession
+
+    out = _PrepareFolder(args.out, "--out")
+    _CheckTargets(out, SESSION_FILES, "--out")
+    html = _PrepareFile(args.html, "--html", (".html", ".htm")) if args.html else None
+    if args.controller is None:
+        args.controller = "qp"
+    run = _PreparedRun("teleop", args)
+    robot = run.Robot()
+    session = TeleopSession(run.scenario, robot=robot, port=args.port,
+                            filter_frequency=args.filter_frequency,
+                            realtime_rate=args.realtime_rate,
+                            frame_period=1.0 / args.frame_rate)
+    for note in run.notes:
+        print(f"mm-drake teleop: note: {note}", file=sys.stderr)
+    print(f"{robot.name}: from the start of {run.origin}, under "
+          f"{_ControllerWords(session.scenario)}; the target filtered at "
+          f"{args.filter_frequency:g} rad/s")
+    print(f"open {session.url} : the sliders move the target (offsets from the start pose); "
+          "Stop (Escape) or Ctrl-C ends the session", flush=True)
+    report = session.Run(duration=args.duration)
+    print(f"stopped by {report.stopped_by} at t = {report.duration:.3f} s after "
+          f"{report.wall_time:.2f} s: achieved real-time rate {report.realtime_rate:.3f} "
+          f"(target {report.target_realtime_rate:g}); the target moved "
+          f"{_Count(report.target_changes, 'time')}", flush=True)
+    files = session.Save(out, html=html)
+    for line in _QpLines(QpSummary(session.Result())):
+        print(line)
+    replay = out / "scenario.yaml"
+    print(f"wrote {_Count(len(files), 'file')} to {out}/; replay the session: mm-drake "
+          f"simulate --scenario {replay}")
+    session.Close([f"session ended at t = {report.duration:.2f} s ({report.stopped_by}); "
+                   f"saved to {out}"])
+    return 0
+
+
 COMMANDS = {"verify": _CmdVerify, "demo": _CmdDemo, "simulate": _CmdSimulate,
             "diagram": _CmdDiagram, "animate": _CmdAnimate,
-            "compare-physics": _CmdComparePhysics, "campaign": _CmdCampaign}
+            "compare-physics": _CmdComparePhysics, "teleop": _CmdTeleop,
+            "campaign": _CmdCampaign}
 
 
 def _OneLineWarnings(command):
