@@ -92,8 +92,11 @@ _EXPORTS = {
     "Waypoints": "mm_drake.trajectories",
     "Constant": "mm_drake.trajectories",
     "PoseTrajectory": "mm_drake.trajectories",
+    "FilteredTargets": "mm_drake.reference_filter",
     "PoseCircle": "mm_drake.trajectories",
     "PosePointToPoint": "mm_drake.trajectories",
+    # live teleoperation
+    "TeleopSession": "mm_drake.teleop.session",
     # scenarios
     "Scenario": "mm_drake.scenarios.scenario",
     "PAPER_EXAMPLE": "mm_drake.scenarios.paper_example",
