@@ -34,7 +34,7 @@ from mm_drake.kinematics.so3 import ExpSO3, LogSO3
 from mm_drake.reference_filter import SettlingTime
 from mm_drake.scenarios.default import RobotScenario
 from mm_drake.teleop import GamepadCommand, TeleopSession
-from mm_drake.teleop.page import STATUS_PREFIX, DesiredPose, TargetPose
+from mm_drake.teleop.page import GAUGES, STATUS_PREFIX, DesiredPose, TargetPose
 
 #: The step the test gives the target through the page: x [m] and yaw [rad] offsets.
 STEP_X, STEP_YAW = 0.15, 0.3
@@ -160,15 +160,21 @@ def browser_run(tmp_path_factory):
         page["follow_wall_time"] = time.monotonic() - moved
         page["timeline"] = {"followed": time.monotonic() - moved}
         # The status lines are redrawn from the first that changed on (a delete, then an add,
-        # each a message): read them when all are there, the time line last.
-        page["end"], page["target"], page["labels"] = browser.WaitFor(session, f"""(function() {{
+        # each a message): read them when all are there, the time line last; the gauges are
+        # sliders.
+        page["end"], page["target"], page["labels"], page["gauges"] = browser.WaitFor(
+            session, f"""(function() {{
             var labels = Array.from(document.querySelectorAll('.dg .property-name')).map(
                 e => e.textContent);
             var status = labels.filter(x => x.startsWith('{STATUS_PREFIX}'));
-            if (status.length < 8 || !status[status.length - 1].startsWith(
+            if (status.length < 3 || !status[status.length - 1].startsWith(
                 '{STATUS_PREFIX}t = ')) return null;
+            var gauges = {{}};
+            {json.dumps(list(GAUGES))}.forEach(function(name) {{
+                if (name in viewer.gui_controllers)
+                    gauges[name] = viewer.gui_controllers[name].getValue(); }});
             return [{_Position(['teleop', 'actual'])}, {_Position(['teleop', 'target'])},
-                    labels]; }})()""", 30, "the status lines")
+                    labels, gauges]; }})()""", 30, "the status")
         page["timeline"]["labels"] = time.monotonic() - moved
         page["screenshot"] = browser.Screenshot(session, tmp / "teleop.png")
         page["timeline"]["screenshot"] = time.monotonic() - moved
@@ -241,15 +247,17 @@ def test_the_page_shows_the_robot_the_scene_and_the_constraints(browser_run):
     for control in ("Stop", "Reset target", "target_offset_x", "target_offset_yaw"):
         assert control in labels
     status = [label[len(STATUS_PREFIX):] for label in labels if label.startswith(STATUS_PREFIX)]
+    gauges = page["gauges"]
     print("\nteleop: the page's status lines:", *status, sep="\n  ")
+    print("teleop: the page's gauges:", gauges)
     assert status[0].startswith("active: ") and status[1].startswith("relaxed: "), status
-    assert status[2:6] == [
-        "effort margin " + re.search(r"\d+ % of limit", status[2]).group(0),
-        "speed margin " + re.search(r"\d+ % of limit", status[3]).group(0),
-        "joint margin " + re.search(r"\d+ % of range", status[4]).group(0),
-        "distance: nothing near"]  # the table is beyond the QP's influence distance
-    assert re.fullmatch(r"solve \d+ us", status[6])
-    assert re.fullmatch(r"t = \d+\.\d s, real time x\d\.\d\d", status[7]), status
+    assert re.fullmatch(r"t = \d+\.\d s, real time x\d\.\d\d", status[2]), status
+    assert sorted(gauges) == sorted(GAUGES)
+    for name in ("effort margin %", "speed margin %"):
+        assert 0.0 < gauges[name] <= 100.0, gauges
+    assert 0.0 < gauges["joint margin %"] <= 50.0
+    assert gauges["clearance m"] == GAUGES["clearance m"][1]  # nothing near
+    assert 0.0 < gauges["solve time us"] <= 1000.0
     img = np.round(255 * imread(page["screenshot"])[..., :3]).astype(np.int16)
     assert img.shape[:2] == (WINDOW[1], WINDOW[0])
     colours = len(np.unique(img.reshape(-1, 3), axis=0))
@@ -382,17 +390,53 @@ def test_a_session_from_python_follows_the_target_and_replays(controller):
     assert np.all(np.diff(yaw_d) >= -1e-12)  # the reference turned one way, up ...
     assert yaw_d[-1] == pytest.approx(moved[2], abs=0.01)  # ... to 3.95 rad
     assert Off(result.r[-1], start) < 0.05  # on its way back after the reset
-    lines = session.StatusLines(1.0)
+    lines, gauges = session.Status(1.0)
     assert lines[-1] == "t = 9.0 s, real time x1.00"
     if controller == "qp":
-        assert lines[0].startswith("active: ") and lines[2].startswith("effort margin ")
+        assert lines[0].startswith("active: ") and lines[1].startswith("relaxed: ")
+        # The pioneer's margins from its own description: efforts and speeds (its joints
+        # turn without limits, and there is no scene: no joint or distance margin); the arm
+        # holds itself up with a small share of its efforts (docs/constraints.md).
+        assert sorted(gauges) == ["effort margin %", "solve time us", "speed margin %"]
+        assert 50.0 < gauges["effort margin %"] <= 100.0
     else:
-        assert lines[:-1] == ["analytic law: keeps no limit"]
+        assert lines[:-1] == ["analytic law: keeps no limit"] and gauges == {}
     again = session.ReplayScenario().Run()
     assert np.abs(again.q - result.q).max() <= 1e-9
     session.Close()
     assert "Stop" not in meshcat.GetButtonNames()
     assert meshcat.GetSliderNames() == []
+
+
+def test_the_page_says_which_constraint_is_active():
+    # A fast filter (ω = 6 rad/s) on a 2.5 rad yaw step asks the pioneer's wrist for more than
+    # its 5.76 rad/s: the QP's speed barrier (η + T η̇ <= v, T = 50 ms) binds while the wrist
+    # closes in on its limit, and the page says so: the line, and the speed gauge showing the
+    # margin left, as the records do.
+    session = TeleopSession(_PioneerScenario(controller="qp"), port=0, realtime_rate=4.0,
+                            filter_frequency=6.0)
+    meshcat, seen = session.meshcat, []
+
+    def Script(s, t):
+        if abs(t - 0.512) < 1e-9:
+            meshcat.SetSliderValue("target_offset_yaw", 2.5)
+        if 0.6 < t < 0.7:
+            lines, gauges = s.Status()
+            s.page.SetStatus(lines, gauges)
+            seen.append((lines[0], meshcat.GetButtonNames(), gauges["speed margin %"],
+                         meshcat.GetSliderValue("speed margin %")))
+
+    session.Run(duration=1.0, on_frame=Script)
+    assert seen
+    for line, buttons, margin, shown in seen:
+        assert line == "active: speed: theta5dot"
+        assert STATUS_PREFIX + line in buttons
+        assert abs(shown - margin) <= 0.5  # the gauge's step is 1 %
+    assert min(margin for _, _, margin, _ in seen) < 20.0
+    records = session.Result().controller_records
+    names = session.closed_loop.controller.constraint_names
+    assert [n for n, a in zip(names, records["active"].any(axis=0)) if a] == ["speed:theta5dot"]
+    assert np.abs(session.Result().eta[:, 3]).max() <= 5.76 * (1 + 1e-6)
 
 
 def test_save_writes_the_run_and_an_html_recording(tmp_path):

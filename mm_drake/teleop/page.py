@@ -12,12 +12,14 @@ Shown (Drake's ``Meshcat``, served on the loopback interface):
   ``MeshcatPoseSliders``: x, y, z [m] along W's axes and roll, pitch, yaw [rad] about them,
   only those the task moves; keys J/L, K/I, U/O move x, y, z and Q/E, W/S, A/D roll, pitch,
   yaw), the buttons **Stop** (Escape) and **Reset target** (R: the target back to the start),
-  and status lines (:data:`STATUS_PREFIX`): the time and the achieved real-time rate, which of
-  the QP's constraints are active (:attr:`QpTaskSpaceController.constraint_names
-  <mm_drake.systems.sampled.QpTaskSpaceController.constraint_names>`), the margins of each
-  constraint group to its bound (``analysis.qp_plots.ConstraintMargins``) and what the last
-  step relaxed. Meshcat's controls are sliders and buttons, so the status lines are buttons
-  whose labels are the text (pressing them does nothing).
+  and the status: the margin of each constraint group to its bound
+  (``analysis.qp_plots.ConstraintMargins``) and the solve time as gauges (:data:`GAUGES`,
+  sliders whose bars show the value), and text lines (:data:`STATUS_PREFIX`): which of the
+  QP's constraints are active and which the last step relaxed
+  (:attr:`QpTaskSpaceController.constraint_names
+  <mm_drake.systems.sampled.QpTaskSpaceController.constraint_names>`), the time and the
+  achieved real-time rate. Meshcat's controls are sliders and buttons, so the text lines are
+  buttons whose labels are the text (pressing them, or moving a gauge, does nothing).
 
 A gamepad connected to the browser (press one of its buttons on the page once: browsers expose
 gamepads only then) moves the target too (:func:`GamepadCommand`): left stick x and y, right
@@ -58,6 +60,7 @@ __all__ = [
     "GAMEPAD_SPEED",
     "GAMEPAD_TURN_RATE",
     "DesiredPose",
+    "GAUGES",
     "GamepadCommand",
     "PageInput",
     "RESET_BUTTON",
@@ -76,6 +79,17 @@ _STOP_KEY, _RESET_KEY = "Escape", "KeyR"
 SLIDER_PREFIX = "target_offset"
 #: The status lines' labels start with this.
 STATUS_PREFIX = "▸ "
+#: The status's numbers, shown as sliders (their bars fill as a margin grows): name -> (the
+#: range's low and high ends, the step): the effort and speed margins in % of the limits, the
+#: joint margin in % of the joints' ranges, the clearance (closest distance beyond d_min) in m,
+#: the QP's solve time in µs; see ``TeleopSession.Status``. Names fit the control panel.
+GAUGES = {
+    "effort margin %": (0.0, 100.0, 1.0),
+    "speed margin %": (0.0, 100.0, 1.0),
+    "joint margin %": (0.0, 50.0, 0.5),
+    "clearance m": (-0.05, 0.3, 0.001),
+    "solve time us": (0.0, 1000.0, 1.0),
+}
 #: Meshcat paths of the frames.
 TELEOP_PATH = "/teleop"
 #: A pose or a configuration that moved less than this [m, rad, per entry] since it was last
@@ -186,6 +200,7 @@ class TeleopPage:
         self._constraint_names = (None if constraint_names is None else
                                   tuple(constraint_names))
         self._status = []
+        self._gauges = {}
         self._shown = {}
         meshcat.Delete(TELEOP_PATH)
         self._owned_controls = []
@@ -307,16 +322,27 @@ class TeleopPage:
         else:
             meshcat.SetSimulationTime(t)
 
-    def SetStatus(self, lines: Sequence[str]) -> None:
-        """The status lines (each a button labelled :data:`STATUS_PREFIX` + line), from the
-        first that changed on (Meshcat appends a new control at the end: lines that change
-        often go last)."""
+    def SetStatus(self, lines: Sequence[str], gauges: dict[str, float] | None = None) -> None:
+        """The status: ``lines`` of text (each a button labelled :data:`STATUS_PREFIX` + line,
+        redrawn from the first that changed on: Meshcat appends a new control at the end, so
+        lines that change often go last) and ``gauges``, numbers shown as sliders of
+        :data:`GAUGES` (name -> value; updated in place, no redrawing; a value outside the
+        gauge's range is shown at its end)."""
+        meshcat = self._meshcat
+        for name, value in (gauges or {}).items():
+            low, high, step = GAUGES[name]
+            value = min(max(float(value), low), high)
+            if name not in self._gauges:
+                meshcat.AddSlider(name, low, high, step, value)
+                self._gauges[name] = None
+            if value != self._gauges[name]:
+                meshcat.SetSliderValue(name, value)
+                self._gauges[name] = value
         labels = list(dict.fromkeys(f"{STATUS_PREFIX}{line}" for line in lines))  # unique
         keep = 0  # the lines before the first that changed stay
         while (keep < min(len(labels), len(self._status))
                and labels[keep] == self._status[keep]):
             keep += 1
-        meshcat = self._meshcat
         for label in self._status[keep:]:
             meshcat.DeleteButton(label)
         for label in labels[keep:]:
@@ -324,12 +350,14 @@ class TeleopPage:
         self._status = labels
 
     def Close(self, lines: Sequence[str] = ()) -> None:
-        """Removes the page's controls (sliders, buttons), leaving the robot, the frames and
-        the status ``lines`` (e.g. that the session ended)."""
+        """Removes the page's controls (sliders, buttons, gauges), leaving the robot, the frames
+        and the status ``lines`` (e.g. that the session ended)."""
         self._sliders.Delete()
         for name in self._owned_controls:
             self._meshcat.DeleteButton(name)
-        self._owned_controls = []
+        for name in self._gauges:
+            self._meshcat.DeleteSlider(name)
+        self._owned_controls, self._gauges = [], {}
         self.SetStatus(lines)
 
 

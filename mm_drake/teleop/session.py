@@ -206,7 +206,8 @@ class TeleopSession:
         self._changes = 0
         self._wall = self._init_wall = 0.0
         self._X_target = self._X_start
-        self._Show(0.0, ["ready: the sliders move the target (offsets from the start pose)"])
+        self._Show(0.0, (["ready: the sliders move the target (offsets from the start pose)"],
+                         {}))
 
     # ---- what it is ------------------------------------------------------------------------
     @property
@@ -305,11 +306,11 @@ class TeleopSession:
                 simulator.AdvanceTo(steps * h)
                 frames += 1
                 now = time.perf_counter()
-                lines = None
+                status = None
                 if now - status_wall >= STATUS_PERIOD:
-                    lines = self.StatusLines(steps * h / (now - start))
+                    status = self.Status(steps * h / (now - start))
                     status_wall = now
-                self._Show(steps * h, lines)
+                self._Show(steps * h, status)
         self._wall = time.perf_counter() - start
         duration = steps * h
         self._report = SessionReport(
@@ -343,7 +344,7 @@ class TeleopSession:
         self._target = u
         self._X_target = TargetPose(self._X_start, offset)
 
-    def _Show(self, t, lines):
+    def _Show(self, t, status):
         from mm_drake.teleop.page import DesiredPose
         from mm_drake.trajectories import EvalDesired
 
@@ -356,27 +357,29 @@ class TeleopSession:
         r_d = EvalDesired(self._trajectory, t)[0]
         self._page.Show(q, DesiredPose(model.task.name, r_d, X_actual), X_actual,
                         self._X_target, t)
-        if lines is not None:
-            self._page.SetStatus(lines)
+        if status is not None:
+            self._page.SetStatus(*status)
 
-    def StatusLines(self, realtime_rate: float | None = None) -> list[str]:
-        """The page's status lines now, once :meth:`Run` has started (each short: the control
-        panel is narrow; those that change most often last): for the QP, its active
-        constraints, what the last step relaxed, the margin of each constraint group to its
-        bound (``analysis.qp_plots.ConstraintMargins``) and its solve time; for the analytic
-        law, that it keeps no limit; then the time and ``realtime_rate`` (the session's so
-        far)."""
+    def Status(self, realtime_rate: float | None = None) -> tuple[list[str], dict[str, float]]:
+        """The page's status now, once :meth:`Run` has started: (text lines, gauges). For the
+        QP the lines say which constraints are active and which the last step relaxed, and the
+        gauges (:data:`~mm_drake.teleop.page.GAUGES`) give the margin of each constraint group
+        to its bound (``analysis.qp_plots.ConstraintMargins``: a share of the effort and speed
+        limits and of the joints' ranges, the closest distance beyond d_min [m], at the end of
+        its range when nothing is near) and the step's solve time [µs]; for the analytic law
+        the line says that it keeps no limit. The last line is the time and ``realtime_rate``
+        (the session's so far)."""
         rate = "" if realtime_rate is None else f", real time x{realtime_rate:.2f}"
         clock = f"t = {self.time:.1f} s{rate}"
         records = self._Records()
         if records is None or self._constraint_names is None:
-            return ["analytic law: keeps no limit", clock]
+            return ["analytic law: keeps no limit", clock], {}
         names = self._constraint_names
         active = [names[i] for i in np.flatnonzero(records["active"][0] > 0.5)]
         slack = [names[i] for i in np.flatnonzero(records["slack"][0] > 1e-9)]
-        solve = float(records["solve_time"][0, 0]) * 1e6
-        return [f"active: {_Names(active)}", f"relaxed: {_Names(slack)}",
-                *self._Margins(records), f"solve {solve:.0f} us", clock]
+        gauges = self._Margins(records)
+        gauges["solve time us"] = float(records["solve_time"][0, 0]) * 1e6
+        return [f"active: {_Names(active)}", f"relaxed: {_Names(slack)}", clock], gauges
 
     def _Records(self):
         from mm_drake.systems.sampled import ReadRecords
@@ -397,16 +400,14 @@ class TeleopSession:
                     and options.distances else None)
         margins = ConstraintMargins(SimpleNamespace(controller_records=records), self._robot,
                                     distance, controller.actuator_limits)
-        out = []
-        for group, words in (("efforts", "effort"), ("speeds", "speed"),
-                             ("joint_limits", "joint")):
+        out = {}
+        for group, name in (("efforts", "effort margin %"), ("speeds", "speed margin %"),
+                            ("joint_limits", "joint margin %")):
             if group in margins:
-                out.append(f"{words} margin {100 * float(margins[group][0]):.0f} % of "
-                           f"{'range' if group == 'joint_limits' else 'limit'}")
+                out[name] = 100.0 * float(margins[group][0])
         if "distances" in margins:
             d = float(margins["distances"][0])
-            out.append("distance: nothing near" if math.isnan(d) else
-                       f"distance margin {d:+.3f} m")
+            out["clearance m"] = math.inf if math.isnan(d) else d  # nothing near
         return out
 
     # ---- after the run -----------------------------------------------------------------------
