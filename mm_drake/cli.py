@@ -315,6 +315,7 @@ _TRAJECTORIES = ("circle", "lemniscate")
 def _AddControllerArguments(p, compare=False, animate=False, default=None):
     keeps = ("the robot's effort, speed and joint limits and the friction budget of --mu" if
              compare else "the robot's effort, speed and joint limits and a scene's distances")
+    sampled = default is not None  # teleop: always a sampled controller
     if default is None:
         default = ("analytic, or the scenario file's" if compare else
                    "the scenario's, analytic for the robots' own and default runs")
@@ -325,7 +326,7 @@ def _AddControllerArguments(p, compare=False, animate=False, default=None):
                    help="the controller's period in s: the QP's (1 ms by default"
                         + (", compare-physics: the twin's --time-step" if compare else "")
                         + "), or the analytic law sampled at it (default: <the scenario's>, "
-                        "the continuous law)", action=_StoreExplicit)
+                        + ("1 ms)" if sampled else "the continuous law)"), action=_StoreExplicit)
     p.add_argument("--scene", default=None, metavar="FILE",
                    help="a scene file (.toml, .yaml: mm_drake.scene) whose obstacles the QP "
                         "keeps its distance from (needs --controller qp or a QP scenario)"
