@@ -178,6 +178,9 @@ def browser_run(tmp_path_factory):
         page["timeline"]["labels"] = time.monotonic() - moved
         page["screenshot"] = browser.Screenshot(session, tmp / "teleop.png")
         page["timeline"]["screenshot"] = time.monotonic() - moved
+        # Stop once the logs can show the follow: FOLLOW_TIME after the change and a second
+        # more (simulated time runs at the wall clock's rate here).
+        time.sleep(max(0.0, FOLLOW_TIME + 1.0 - (time.monotonic() - moved)))
         browser.Evaluate(session, "viewer.gui_controllers['Stop'].fire(); true")
         stopped = time.monotonic()
         page["timeline"]["stop"] = stopped - moved
