@@ -69,6 +69,7 @@ __all__ = [
     "OBSTACLE_KINDS",
     "Obstacle",
     "Scene",
+    "SceneFromDataFile",
     "SceneGeometry",
 ]
 
@@ -404,7 +405,14 @@ def LoadScene(path: str | os.PathLike[str]) -> Scene:
         ValueError: naming the file and the field that is wrong (an unknown field, a value of
             the wrong type, a size that is not > 0, a duplicate name, a missing mesh file).
     """
-    file = DataFile.Read(path, "scene file")
+    return SceneFromDataFile(DataFile.Read(path, "scene file"))
+
+
+def SceneFromDataFile(file: DataFile) -> Scene:
+    """The scene of a data file's table (``file.data``: ``name`` and ``obstacles``, as a scene
+    file holds them; errors name ``file.where``, mesh paths are taken from ``file.folder``):
+    what :func:`LoadScene` reads, also where a scene is one table of another file (a plan
+    file's ``[scene]``)."""
     data = file.data
     for key in data:
         if key not in ("name", "obstacles"):
