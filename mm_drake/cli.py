@@ -852,8 +852,8 @@ _SIMULATION_FILES = ("simulation.npz", "simulation.csv", "summary.json")
 def _WriteSimulation(closed_loop, result, out: Path, figures: bool, extra_files=()) -> dict:
     """Logs, figures and summary.json (whose "files" lists every file written, itself and
     ``extra_files`` included)."""
-    from mm_drake.analysis.verification import HasJointLimits, JointLimitMargin
-    from mm_drake.scenarios.paper_example import Summarize
+    from mm_drake.analysis.verification import HasJointLimits
+    from mm_drake.systems.run_metrics import Summarize
 
     files = [result.SaveNpz(out / "simulation.npz"), result.SaveCsv(out / "simulation.csv")]
     limited = HasJointLimits(closed_loop.robot)
@@ -866,10 +866,7 @@ def _WriteSimulation(closed_loop, result, out: Path, figures: bool, extra_files=
             law = closed_loop.controller.law
             files += PlotJointLimits(result, closed_loop.robot.position_limits(), out,
                                      margin=law.limit_margin if law.position_limits else None)
-    summary = Summarize(result, closed_loop.model)
-    if limited:
-        summary["min_joint_limit_margin"] = JointLimitMargin(closed_loop.robot, result.q)
-        summary["units"]["min_joint_limit_margin"] = "m or rad"
+    summary = Summarize(result, closed_loop.model, closed_loop.robot)
     summary_path = out / "summary.json"
     summary["files"] = [str(f) for f in [*extra_files, *files, summary_path]]
     summary_path.write_text(JsonText(summary, indent=2) + "\n")
@@ -919,17 +916,18 @@ def _PrintSummary(summary: dict):
     print(_Line(f"final error r~(T), T = {duration:g} s",
                 _Vector(summary["final_error"], u["final_error"])))
     window = ("over the whole run" if tail >= duration - 1e-9 else f"over the last {tail:g} s")
-    print(_Line(f"peak |r~| {window}", _Vector(summary["max_abs_error_tail"],
-                                               u["max_abs_error_tail"])))
-    print(_Line("peak |tau|", _Vector(summary["max_abs_tau"], u["max_abs_tau"])))
-    print(_Line("peak base speed", f"{summary['max_base_speed']:.3f} {u['max_base_speed']}"))
-    if summary["max_abs_lambda"]:
-        print(_Line("peak |lambda|", _Vector(summary["max_abs_lambda"], u["max_abs_lambda"])))
+    print(_Line(f"peak |r~| {window}", _Vector(summary["peak_error_tail"],
+                                               u["peak_error_tail"])))
+    print(_Line("peak |tau|", _Vector(summary["peak_tau"], u["peak_tau"])))
+    print(_Line("peak base speed", f"{summary['peak_base_speed']:.3f} {u['peak_base_speed']}"))
+    if summary["peak_lambda"]:
+        print(_Line("peak |lambda|", _Vector(summary["peak_lambda"], u["peak_lambda"])))
     print(_Line("min manipulability sqrt(det(B B^T))",
                 f"{summary['min_manipulability']:.4f} {u['min_manipulability']}"))
-    if "min_joint_limit_margin" in summary:
+    if summary.get("joint_limit_joint") is not None:
         print(_Line("min margin to joint limits",
-                    f"{summary['min_joint_limit_margin']:.4f} {u['min_joint_limit_margin']}"))
+                    f"{summary['joint_limit_margin']:.4f} {u['joint_limit_margin']} "
+                    f"({summary['joint_limit_joint']})"))
     limits = summary.get("limits")
     if limits is not None:
         crossed = sorted({c["name"] for c in limits.get("crossings", [])})
@@ -1373,7 +1371,7 @@ def _CmdTeleop(args: argparse.Namespace) -> int:
     """A live session (``mm_drake.teleop``): the robot's (or the scenario file's) start and
     controller, the QP unless --controller says otherwise; the page's URL first, then the
     session until Stop, Ctrl-C or --duration; then the saved run and how to replay it."""
-    from mm_drake.scenarios.paper_example import QpSummary
+    from mm_drake.systems.run_metrics import QpSummary
     from mm_drake.teleop import SESSION_FILES, TeleopSession
 
     out = _PrepareFolder(args.out, "--out")

@@ -620,7 +620,7 @@ def test_campaign_command_errors_are_one_line(tmp_path, argv, message):
 def test_a_campaign_of_qp_runs_records_what_the_qp_kept(robot):
     """A campaign whose scenario names the QP controller: each record says which controller
     ran and how often each constraint group was active, as the run's own records give it."""
-    from mm_drake.scenarios.paper_example import QpSummary
+    from mm_drake.systems.run_metrics import QpSummary
 
     base = replace(_Base(duration=0.5), controller="qp")
     campaign = Campaign(name="qp", scenario=base, seed=3, samples=2,

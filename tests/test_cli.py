@@ -87,7 +87,7 @@ def test_simulate_writes_figures_logs_and_summary(tmp_path, capsys):
                  "constraint_and_manipulability.png"]:
         assert (out / name).stat().st_size > 1000, name
     summary = json.loads((out / "summary.json").read_text())
-    for key in ["initial_error", "final_error", "max_abs_tau", "derivative_evaluations",
+    for key in ["initial_error", "final_error", "peak_tau", "derivative_evaluations",
                 "wall_time", "steps"]:
         assert key in summary
     assert summary["derivative_evaluations"] > summary["steps"] > 0
@@ -114,9 +114,10 @@ def test_simulate_tiago_runs_its_own_scenario(tmp_path, capsys):
     assert summary["units"]["final_error"] == ["m"] * 3 + ["rad"] * 3
     assert summary["coordinates"]["final_error"] == ["x_E", "y_E", "z_E", "theta_x_E",
                                                      "theta_y_E", "theta_z_E"]
-    assert summary["units"]["min_joint_limit_margin"] == "m or rad"
+    joint = summary["joint_limit_joint"]  # the coordinate nearest its limits, in its own unit
+    assert summary["units"]["joint_limit_margin"] == ("m" if joint == "torso_lift_joint" else "rad")
     assert max(map(abs, summary["final_error"])) < 0.5 * max(map(abs, summary["initial_error"]))
-    assert summary["min_joint_limit_margin"] > 0.0
+    assert summary["joint_limit_margin"] > 0.0
     assert np.load(out / "simulation.npz")["q"].shape[1] == 11
     assert "min margin to joint limits" in capsys.readouterr().out
 
@@ -198,10 +199,10 @@ def _AssertSummaryHasUnitsAndFiles(summary, out, pioneer=True):
         return
     assert units["final_error"] == ["m", "m", "rad"]
     assert coordinates["final_error"] == ["x_E", "y_E", "phi_E"]
-    assert units["max_abs_tau"] == ["N", "N m", "N m", "N m"]
-    assert coordinates["max_abs_tau"] == ["tau_v", "tau_phidot", "tau_theta4dot",
+    assert units["peak_tau"] == ["N", "N m", "N m", "N m"]
+    assert coordinates["peak_tau"] == ["tau_v", "tau_phidot", "tau_theta4dot",
                                           "tau_theta5dot"]
-    assert units["max_base_speed"] == "m/s" and units["max_abs_lambda"] == ["N"]
+    assert units["peak_base_speed"] == "m/s" and units["peak_lambda"] == ["N"]
     assert units["min_manipulability"] == "m" and units["wall_time"] == "s"
 
 

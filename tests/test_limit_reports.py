@@ -179,7 +179,7 @@ def test_the_modes(wrist_run):
 
 
 def test_the_report_goes_into_the_files(wrist_run, wristbot, tmp_path):
-    from mm_drake.scenarios.paper_example import Summarize
+    from mm_drake.systems.run_metrics import Summarize
 
     _, _, (result, _) = wrist_run
     data = np.load(result.SaveNpz(tmp_path / "run.npz"))

@@ -83,7 +83,7 @@ def test_short_run_converges_and_writes_its_figures(tiago, tmp_path):
     summary = run.summary
     assert max(map(abs, summary["final_error"])) < 2e-4
     assert max(map(abs, summary["initial_error"])) > 0.1
-    assert summary["min_joint_limit_margin"] > 0.03
+    assert summary["joint_limit_margin"] > 0.03
     # The 6-D error figure: a position panel in m and an orientation panel in rad.
     fig = DrawPostureError(run.result)
     labels = [ax.get_ylabel() for ax in fig.axes if ax.get_ylabel()]

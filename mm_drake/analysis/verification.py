@@ -34,6 +34,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, ExtractValue, InitializeAutoDiff
 
+from mm_drake.control.gains import FreeErrorResponse
+from mm_drake.systems.run_metrics import JointLimitMargin
+
 if TYPE_CHECKING:
     import numpy.typing as npt
 
@@ -602,24 +605,9 @@ def CheckGeneratedDynamicsAgainstGeneric(robot: Robot, dynamics: ReducedDynamics
 
 
 # ---- the closed loop (eqs. 9-11) --------------------------------------------------------------
-def AnalyticErrorOfEq10(t: npt.ArrayLike, e0: float, ed0: float, kp: float,
-                        kd: float) -> np.ndarray:
-    """r̃(t) solving r̃̈ + k_d r̃̇ + k_p r̃ = 0 from r̃(0) = e0, r̃̇(0) = ed0 (one coordinate, any
-    damping ratio)."""
-    import math
-
-    t = np.asarray(t, dtype=float)
-    a = 0.5 * kd
-    disc = a * a - kp
-    if abs(disc) < 1e-14:
-        C, S = np.ones_like(t), t
-    elif disc < 0.0:
-        w = math.sqrt(-disc)
-        C, S = np.cos(w * t), np.sin(w * t) / w
-    else:
-        w = math.sqrt(disc)
-        C, S = np.cosh(w * t), np.sinh(w * t) / w
-    return np.exp(-a * t) * (e0 * C + (ed0 + a * e0) * S)
+#: r̃(t) solving eq. 10 for one coordinate from (r̃(0), r̃̇(0)): the closed form the closed-loop
+#: checks compare with (``mm_drake.control.gains.FreeErrorResponse``).
+AnalyticErrorOfEq10 = FreeErrorResponse
 
 
 #: The closed-loop checks start this far inside each finite joint range, as a fraction of it.
@@ -749,16 +737,6 @@ def CheckClosedLoop(robot: Robot, duration: float = 6.0,
             "bound)", JointLimitMargin(robot, result.q), 0.0, len(result.times),
             "robot.position_limits() (the URDF's)", bound="lower"))
     return results
-
-
-def JointLimitMargin(robot: Robot, q_samples: npt.ArrayLike) -> float:
-    """The smallest distance (m or rad) of any coordinate of any sample of q (N × n) to its
-    limits (``robot.position_limits()``): negative if a sample is outside; inf if no coordinate
-    has a limit."""
-    lower, upper = robot.position_limits()
-    Q = np.asarray(q_samples, dtype=float).reshape(-1, len(lower))
-    margins = np.minimum(Q - lower, upper - Q)
-    return float(np.min(margins)) if margins.size else float("inf")
 
 
 def CheckClosedLoopAgainstEq10(robot: Robot, duration: float = 6.0,

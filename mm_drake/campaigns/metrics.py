@@ -51,8 +51,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from mm_drake.control.gains import FreeErrorResponse
 from mm_drake.files import JsonReady
-from mm_drake.scenarios.paper_example import QpSummary
+from mm_drake.systems.run_metrics import RunPeaks
 
 if TYPE_CHECKING:
     from mm_drake.campaigns.campaign import Criteria, RunTask
@@ -76,10 +77,9 @@ FAILURE_KINDS = {
     "worker_lost": "the worker process running it died, more times than retries allow",
 }
 
-# Per process: robots by (spec, options) and their joint limits, so that a worker builds each
-# robot (and its generated code) once for all its runs.
+# Per process: robots by (spec, options), so that a worker builds each robot (and its
+# generated code) once for all its runs.
 _ROBOTS = {}
-_LIMITS = {}  # id(robot) -> (robot, (lower, upper))
 
 
 def _Robot(scenario):
@@ -88,18 +88,6 @@ def _Robot(scenario):
     if robot is None:
         robot = _ROBOTS[key] = scenario.MakeRobot()
     return robot
-
-
-def _JointLimits(robot):
-    """(lower, upper) of the model's q from the robot's URDF (±inf where it has none)."""
-    cached = _LIMITS.get(id(robot))
-    if cached is None or cached[0] is not robot:
-        plant = robot.MakeMultibodyPlant()
-        order = robot.PlantPositionOrder(plant)
-        lower = np.asarray(plant.GetPositionLowerLimits())[order]
-        upper = np.asarray(plant.GetPositionUpperLimits())[order]
-        cached = _LIMITS[id(robot)] = (robot, (lower, upper))
-    return cached[1]
 
 
 def _SettleFrom(times, criteria) -> int:
@@ -149,10 +137,6 @@ def _Norms(e, units):
     return position, angle
 
 
-def _Float(x):
-    return None if x is None else float(x)
-
-
 def _List(x):
     return [float(v) for v in np.asarray(x, dtype=float).ravel()]
 
@@ -173,30 +157,18 @@ def SummarizeResult(scenario: Scenario, closed_loop: ClosedLoop, result: Simulat
         settling_time = 0.0 if outside.size == 0 else float(times[outside[-1] + 1])
     else:
         settling_time = None
-    peak_tau = np.max(np.abs(result.tau), axis=0)
+    peaks = RunPeaks(result, model, closed_loop.robot)
+    peak_tau = np.asarray(peaks["peak_tau"])
     tau_limit_active = None
     if criteria.tau_limit is not None:
         limit = np.broadcast_to(np.asarray(criteria.tau_limit, dtype=float), peak_tau.shape)
         tau_limit_active = bool(np.any(peak_tau > limit))
-    w = result.manipulability
     threshold = closed_loop.controller.singularity_damping.threshold
-    violation = _MaxConstraintViolation(model, result)
-    condition = _MaxConditionNumber(model, result)
-    lower, upper = _JointLimits(closed_loop.robot)
-    base = set(model.base.pose_indices())
-    limited = np.array([i for i in np.flatnonzero(np.isfinite(lower) | np.isfinite(upper))
-                        if i not in base], dtype=int)
-    margin = joint = None
-    if limited.size:
-        margins = np.minimum(result.q[:, limited] - lower[limited],
-                             upper[limited] - result.q[:, limited])
-        worst = np.unravel_index(int(np.argmin(margins)), margins.shape)
-        margin = float(margins[worst])
-        joint = model.position_names()[int(limited[worst[1]])]
+    margin = peaks["joint_limit_margin"]
     metrics = {
-        "initial_error": _List(e[0]),
-        "final_error": _List(e[-1]),
-        "peak_error": _List(np.max(np.abs(e), axis=0)),
+        "initial_error": peaks["initial_error"],
+        "final_error": peaks["final_error"],
+        "peak_error": peaks["peak_error"],
         "final_position_error": float(position[-1]),
         "final_angle_error": float(angle[-1]),
         "peak_position_error": float(np.max(position)),
@@ -204,20 +176,19 @@ def SummarizeResult(scenario: Scenario, closed_loop: ClosedLoop, result: Simulat
         "tail_position_error": float(np.max(position[settle_from:])),
         "tail_angle_error": float(np.max(angle[settle_from:])),
         "settling_time": settling_time,
-        "peak_tau": _List(peak_tau),
+        "peak_tau": peaks["peak_tau"],
         "tau_limit_active": tau_limit_active,
-        "peak_lambda": _List(np.max(np.abs(result.lambda_), axis=0)) if result.lambda_.size
-        else [],
-        "min_manipulability": float(np.min(w)),
-        "singularity_damping_active": bool(np.min(w) < threshold),
-        "max_condition_number": condition,
-        "max_constraint_violation": violation,
+        "peak_lambda": peaks["peak_lambda"],
+        "min_manipulability": peaks["min_manipulability"],
+        "singularity_damping_active": bool(peaks["min_manipulability"] < threshold),
+        "max_condition_number": _MaxConditionNumber(model, result),
+        "max_constraint_violation": _MaxConstraintViolation(model, result),
         "joint_limit_margin": margin,
-        "joint_limit_joint": joint,
-        "steps": int(result.stats["steps"]),
-        "derivative_evaluations": int(result.stats["derivative_evaluations"]),
-        "controller": result.stats.get("controller", "analytic"),
-        "qp": QpSummary(result),
+        "joint_limit_joint": peaks["joint_limit_joint"],
+        "steps": peaks["steps"],
+        "derivative_evaluations": peaks["derivative_evaluations"],
+        "controller": peaks["controller"],
+        "qp": peaks["qp"],
         "coordinates": {"error": list(result.names.get("posture_error", [])),
                         "error_units": list(units),
                         "tau": list(model.actuator_velocity_names())},
@@ -251,24 +222,6 @@ def _L1NormOfImpulseResponse(kp, kd) -> float:
     omega = math.sqrt(disc)
     x = math.exp(-sigma * math.pi / omega)
     return (1.0 + x) / (kp * (1.0 - x))
-
-
-def _Homogeneous(t, y0, v0, kp, kd) -> np.ndarray:
-    """y(t) of ÿ + k_d ẏ + k_p y = 0 from y(0) = y0, ẏ(0) = v0 (closed form, three cases)."""
-    sigma = 0.5 * kd
-    disc = sigma * sigma - kp
-    scale = max(kp, sigma * sigma)
-    if abs(disc) <= 1e-12 * scale:  # critically damped
-        return (y0 + (v0 + sigma * y0) * t) * np.exp(-sigma * t)
-    if disc < 0.0:
-        omega = math.sqrt(-disc)
-        return np.exp(-sigma * t) * (y0 * np.cos(omega * t)
-                                     + (v0 + sigma * y0) / omega * np.sin(omega * t))
-    root = math.sqrt(disc)
-    l1, l2 = -sigma + root, -sigma - root
-    c1 = (v0 - l2 * y0) / (l1 - l2)
-    c2 = y0 - c1
-    return c1 * np.exp(l1 * t) + c2 * np.exp(l2 * t)
 
 
 #: The bound holds when |r̃_i(t)| <= (1 + margin) b_i(t) + tolerance at every sample: 2 % for
@@ -339,7 +292,7 @@ def ModelErrorBound(scenario: Scenario, closed_loop: ClosedLoop, result: Simulat
     forced = abs(1.0 - s) * l1 * sup_d
     t = result.times
     e, ed = result.posture_error, result.posture_error_rate
-    free = np.column_stack([np.abs(_Homogeneous(t, e[0, i], ed[0, i], kp[i], kd[i]))
+    free = np.column_stack([np.abs(FreeErrorResponse(t, e[0, i], ed[0, i], kp[i], kd[i]))
                             for i in range(p)])
     units = tuple(result.units.get("posture_error", ()))
     out = {"bound_l1_norm": _List(l1), "bound_sup_d": _List(sup_d),
@@ -353,7 +306,7 @@ def ModelErrorBound(scenario: Scenario, closed_loop: ClosedLoop, result: Simulat
         dt = float(steps[0])
         convolution = np.empty_like(free)
         for i in range(p):
-            h = np.abs(_Homogeneous(t, 0.0, 1.0, kp[i], kd[i]))
+            h = np.abs(FreeErrorResponse(t, 0.0, 1.0, kp[i], kd[i]))
             g = np.abs(d[:, i])
             full = np.convolve(h, g)[:t.size]
             # Trapezoid weights: half at both ends of each integral (h(0) = 0 for the first).

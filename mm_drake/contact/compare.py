@@ -42,8 +42,8 @@ from mm_drake.contact.closed_loop import (
 )
 from mm_drake.contact.scenarios import ComparisonScenario
 from mm_drake.contact.twin import GRAVITY, ContactParameters
-from mm_drake.scenarios.paper_example import QpSummary
 from mm_drake.systems.closed_loop import BuildClosedLoop, Simulate, SimulationResult
+from mm_drake.systems.run_metrics import QpSummary
 
 if TYPE_CHECKING:
     import numpy.typing as npt

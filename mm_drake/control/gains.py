@@ -9,7 +9,7 @@ import numpy as np
 if TYPE_CHECKING:
     import numpy.typing as npt
 
-__all__ = ["PredictedTaskEigenvalues", "ValidateGain"]
+__all__ = ["FreeErrorResponse", "PredictedTaskEigenvalues", "ValidateGain"]
 
 
 def ValidateGain(name: str, K: npt.ArrayLike, p: int) -> np.ndarray:
@@ -65,3 +65,29 @@ def PredictedTaskEigenvalues(Kp: npt.ArrayLike, Kd: npt.ArrayLike) -> np.ndarray
     p = Kp.shape[0]
     companion = np.block([[np.zeros((p, p)), np.eye(p)], [-Kp, -Kd]])
     return np.sort_complex(np.linalg.eigvals(companion))
+
+
+def FreeErrorResponse(t: npt.ArrayLike, e0: float, ed0: float, kp: float,
+                      kd: float) -> np.ndarray:
+    """e(t) solving eq. 10 for one coordinate, ë + k_d ė + k_p e = 0, from e(0) = e0,
+    ė(0) = ed0, in closed form for any damping ratio: with a = k_d/2 and the discriminant
+    a² − k_p, e = exp(−a t) (e0 C(t) + (ed0 + a e0) S(t)), (C, S) = (cos ωt, sin(ωt)/ω)
+    under-damped, (cosh ωt, sinh(ωt)/ω) over-damped and (1, t) where the discriminant is zero
+    to round-off (|a² − k_p| <= 1e-12 max(k_p, a²): there the other two forms lose every
+    digit). Also the impulse response of 1/(λ² + k_d λ + k_p), with (e0, ed0) = (0, 1)."""
+    import math
+
+    t = np.asarray(t, dtype=float)
+    a = 0.5 * kd
+    disc = a * a - kp
+    if abs(disc) <= 1e-12 * max(kp, a * a):
+        C, S = np.ones_like(t), t
+    elif disc < 0.0:
+        w = math.sqrt(-disc)
+        C, S = np.cos(w * t), np.sin(w * t) / w
+    else:
+        w = math.sqrt(disc)
+        # exp(−a t) cosh(w t) with w < a, written with exponentials that cannot overflow.
+        slow, fast = np.exp((w - a) * t), np.exp(-(w + a) * t)
+        return e0 * 0.5 * (slow + fast) + (ed0 + a * e0) * 0.5 * (slow - fast) / w
+    return np.exp(-a * t) * (e0 * C + (ed0 + a * e0) * S)

@@ -71,10 +71,10 @@ import numpy as np
 from mm_drake.robots import PioneerCyton5Dof
 from mm_drake.scenarios.scenario import Scenario
 from mm_drake.systems.closed_loop import BuildClosedLoop, ClosedLoop, Simulate, SimulationResult
+from mm_drake.systems.run_metrics import Summarize
 from mm_drake.trajectories import Circle
 
 if TYPE_CHECKING:
-    from mm_drake.kinematics.model import MobileManipulatorModel
     from mm_drake.robots.robot import Robot
 
 __all__ = [
@@ -82,8 +82,6 @@ __all__ = [
     "PIONEER_3DX_TOP_SPEED",
     "PaperExampleConfig",
     "PaperExampleRun",
-    "QpSummary",
-    "TAIL_WINDOW",
     "BuildPaperExample",
     "ExampleConfig",
     "RunPaperExample",
@@ -190,108 +188,6 @@ class PaperExampleRun:
     summary: dict = field(default_factory=dict)
 
 
-#: The window [s] at the end of a run over which ``Summarize`` takes the tail's peak error (the
-#: whole run if shorter).
-TAIL_WINDOW = 5.0
-
-
-def QpSummary(result: SimulationResult) -> dict | None:
-    """For a run of the QP controller (``result.controller_records`` with the constraints'
-    names): the control steps (``steps``), the fraction of them in which each constraint group
-    had an active row (``active_fraction``, group -> fraction), the fraction relaxed
-    (``relaxed_fraction``: some slack > 0) and the steps whose solve failed (``failed_steps``),
-    and the median solve time [s] (``solve_time_median``); None for any other controller."""
-    records = result.controller_records
-    names = result.names.get("constraints")
-    if records is None or names is None:
-        return None
-    active = records["active"]
-    groups = sorted({name.split(":")[0] for name in names})
-    return {
-        "steps": int(len(records["t"])),
-        "active_fraction": {g: float(np.mean(active[:, [i for i, n in enumerate(names)
-                                                        if n.startswith(g + ":")]].any(axis=1)))
-                            for g in groups},
-        "relaxed_fraction": float(np.mean(records["status"][:, 0] == 1)),
-        "failed_steps": int(np.sum(records["status"][:, 0] == 2)),
-        "solve_time_median": float(np.median(records["solve_time"])),
-    }
-
-
-def Summarize(result: SimulationResult, model: MobileManipulatorModel) -> dict:
-    """Numbers worth printing, JSON-ready: initial and final errors, the peak error over the
-    run's tail (the last :data:`TAIL_WINDOW` s, or the whole run if shorter; ``tail_window``
-    says how long it was), peaks of τ, of the base's speed and of λ, the minimum
-    manipulability, the integrator's statistics, under ``"controller"`` which controller ran
-    (``kind``: ``"analytic"`` or ``"qp"``; ``control_period`` [s], None for the continuous
-    law; for the QP its :func:`QpSummary` under ``"qp"``), and under ``"limits"`` the run's
-    limit report (``LimitReport.AsDict``: the limits crossed, when first, by how much at most,
-    each with its unit; the support margins).
-
-    Every number's SI unit is in the sibling ``"units"`` dict under the same key (a list, one
-    unit per coordinate, for the vectors), and the vectors' coordinates are named in
-    ``"coordinates"``; units come from ``result.units`` (derived from the model).
-
-    Args:
-        result: from ``Simulate``.
-        model: the simulated ``MobileManipulatorModel``; the base's speed is that of its
-            reference point, |(ẋ, ẏ)| with q̇ = S(q) η (|v| for a differential drive).
-    """
-    e = result.posture_error
-    settle_index = np.flatnonzero(result.times >= result.times[-1] - TAIL_WINDOW)
-    ix, iy, _ = model.base.pose_indices()
-    base_speed = max(math.hypot(qdot[ix], qdot[iy]) for qdot in
-                     (model.CalcQdot(q, eta) for q, eta in zip(result.q, result.eta)))
-    task = list(result.names.get("posture_error", []))
-    eta = list(result.names.get("eta", []))
-    lam = [f"lambda_{i}" for i in range(result.lambda_.shape[1])]
-    units = result.units
-    summary = {
-        "initial_error": e[0].tolist(),
-        "final_error": e[-1].tolist(),
-        "max_abs_error_tail": np.max(np.abs(e[settle_index]), axis=0).tolist(),
-        "tail_window": float(result.times[-1] - result.times[settle_index[0]]),
-        "max_abs_tau": np.max(np.abs(result.tau), axis=0).tolist(),
-        "max_base_speed": float(base_speed),
-        "max_abs_lambda": (np.max(np.abs(result.lambda_), axis=0).tolist()
-                           if result.lambda_.size else []),
-        "min_manipulability": float(np.min(result.manipulability)),
-        "duration": float(result.stats["duration"]),
-        **{k: result.stats[k] for k in ("steps", "derivative_evaluations", "wall_time",
-                                        "real_time_factor")},
-    }
-    summary["coordinates"] = {
-        "initial_error": task, "final_error": task, "max_abs_error_tail": task,
-        "max_abs_tau": [f"tau_{n}" for n in eta], "max_abs_lambda": lam,
-    }
-    error_units = list(units.get("posture_error", ()))
-    summary["units"] = {
-        "initial_error": error_units, "final_error": error_units,
-        "max_abs_error_tail": error_units,
-        "tail_window": "s",
-        "max_abs_tau": list(units.get("tau", ())),
-        "max_base_speed": "m/s",
-        "max_abs_lambda": list(units.get("lambda", ())),
-        "min_manipulability": units.get("manipulability", "?"),
-        "duration": "s",
-        "steps": "count",
-        "derivative_evaluations": "count",
-        "wall_time": "s",
-        "real_time_factor": "simulated s per wall-clock s",
-    }
-    summary["controller"] = {"kind": result.stats.get("controller", "analytic"),
-                             "control_period": result.stats.get("control_period"),
-                             "qp": QpSummary(result)}
-    summary["units"]["controller"] = ("s for control_period and qp.solve_time_median; "
-                                      "fractions of the control steps for qp's *_fraction")
-    if result.limits is not None:
-        # The run against the robot's limits (mm_drake.robots.limits.LimitReport), units inside.
-        summary["limits"] = result.limits.AsDict()
-        summary["units"]["limits"] = ("each crossing's own 'unit' (m, rad, m/s, rad/s, N, N m); "
-                                      "s for its times; m for the support margins")
-    return summary
-
-
 class ExampleConfig(Protocol):
     """What :func:`SimulateExample` reads of an example's config (``PaperExampleConfig``,
     ``TiagoExampleConfig``)."""
@@ -368,4 +264,5 @@ def RunPaperExample(out_dir: str | os.PathLike[str], duration: float | None = No
         duration, integrator=integrator, accuracy=accuracy, progress=progress, figures=figures,
         save_data=save_data)
     return PaperExampleRun(config=config, closed_loop=closed_loop, result=result, files=files,
-                           summary=Summarize(result, closed_loop.model))
+                           summary=Summarize(result, closed_loop.model,
+                                             closed_loop.robot))

@@ -58,9 +58,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from mm_drake.scenarios.paper_example import SimulateExample, Summarize
+from mm_drake.scenarios.paper_example import SimulateExample
 from mm_drake.scenarios.scenario import Scenario
 from mm_drake.systems.closed_loop import BuildClosedLoop, ClosedLoop, SimulationResult
+from mm_drake.systems.run_metrics import Summarize
 from mm_drake.trajectories import PoseCircle
 
 if TYPE_CHECKING:
@@ -207,12 +208,9 @@ def RunTiagoExample(out_dir: str | os.PathLike[str], duration: float | None = No
         animation: write ``tiago_example.html``.
 
     Returns:
-        A :class:`TiagoExampleRun`; its summary has the paper example's numbers
-        (``paper_example.Summarize``) and ``min_joint_limit_margin`` (m or rad: the smallest
-        distance of any joint to its URDF limits along the run).
+        A :class:`TiagoExampleRun`; its summary is ``mm_drake.systems.run_metrics.Summarize``'s,
+        the joint-limit margin included (``joint_limit_margin``, ``joint_limit_joint``).
     """
-    from mm_drake.analysis.verification import JointLimitMargin
-
     out, closed_loop, result, files = SimulateExample(
         config, lambda span: BuildTiagoExample(config, duration=span, robot=robot), out_dir,
         "tiago_example", duration, integrator=integrator, accuracy=accuracy, progress=progress,
@@ -229,8 +227,6 @@ def RunTiagoExample(out_dir: str | os.PathLike[str], duration: float | None = No
                                        robot=closed_loop.robot,
                                        r_desired_path=result.r_d[:, :3],
                                        r_actual_path=result.r[:, :3]))
-    summary = Summarize(result, closed_loop.model)
-    summary["min_joint_limit_margin"] = JointLimitMargin(closed_loop.robot, result.q)
-    summary["units"]["min_joint_limit_margin"] = "m or rad"
+    summary = Summarize(result, closed_loop.model, closed_loop.robot)
     return TiagoExampleRun(config=config, closed_loop=closed_loop, result=result, files=files,
                            summary=summary)

@@ -453,7 +453,7 @@ class TeleopSession:
         simulate command's summary and the session's report); with ``html``, a Meshcat
         recording of the session there. Returns the paths."""
         from mm_drake.files import OutputFolder, WriteJsonFile
-        from mm_drake.scenarios.paper_example import Summarize
+        from mm_drake.systems.run_metrics import Summarize
 
         folder = OutputFolder(folder, "teleop session folder")
         result = self.Result()
@@ -466,7 +466,7 @@ class TeleopSession:
                  result.SaveCsv(folder / "simulation.csv")]
         if html is not None:
             files.append(self.SaveHtml(html))
-        summary = Summarize(result, self._robot.model)
+        summary = Summarize(result, self._robot.model, self._robot)
         summary["teleop"] = self._report.AsDict()
         summary["teleop"]["filter_frequency"] = self._trajectory.frequency
         summary["teleop"]["replay"] = f"mm-drake simulate --scenario {replay}"
