@@ -27,7 +27,7 @@ from pydrake.autodiffutils import AutoDiffXd
 from pydrake.symbolic import Expression, Variable
 
 from mm_drake.codegen import Cached, Trace
-from mm_drake.kinematics.algebra import Det, GramRootDeterminant
+from mm_drake.kinematics.algebra import Det, Dot, GramRootDeterminant, MatMul
 from mm_drake.kinematics.bases import WheeledBase
 from mm_drake.kinematics.kinematic_chain import REVOLUTE, KinematicChain
 from mm_drake.kinematics.scalar import (
@@ -309,7 +309,7 @@ class MobileManipulatorModel:
         """q̇ = S(q) η (eq. 2)."""
         q, eta, kind = self._QEta(q, eta)
         S = self.SRows(q, kind)
-        return ToArray([_Dot(row, eta) for row in S], kind)
+        return ToArray([Dot(row, eta) for row in S], kind)
 
     # ---- forward kinematics and the geometric Jacobian ---------------------------------
     def _ChainQ(self, q):
@@ -369,19 +369,19 @@ class MobileManipulatorModel:
 
     def BRows(self, q: Sequence[Scalar], kind: ScalarKind) -> list[list[Scalar]]:
         """B(q) = J_r S as p rows of m scalars (any kind; unchecked)."""
-        return _MatMulRows(self._JrRows(self._Point(q, None, kind), kind), self.SRows(q, kind))
+        return MatMul(self._JrRows(self._Point(q, None, kind), kind), self.SRows(q, kind))
 
     def CalcB(self, q: npt.ArrayLike) -> np.ndarray:
         """B(q) = J_r(q) S(q) (p x m): ṙ = B(q) η (eq. 6)."""
         q, kind = self._Q(q)
         Jr = self._JrRows(self._Point(q, None, kind), kind)
-        return ToArray(_MatMulRows(Jr, self.SRows(q, kind)), kind)
+        return ToArray(MatMul(Jr, self.SRows(q, kind)), kind)
 
     def CalcPostureVelocity(self, q: npt.ArrayLike, eta: npt.ArrayLike) -> np.ndarray:
         """ṙ = B(q) η (eq. 6); for ``"pose_so3"`` E's spatial velocity (v_WE, ω_WE)."""
         q, eta, kind = self._QEta(q, eta)
-        B = _MatMulRows(self._JrRows(self._Point(q, None, kind), kind), self.SRows(q, kind))
-        return ToArray([_Dot(row, eta) for row in B], kind)
+        B = MatMul(self._JrRows(self._Point(q, None, kind), kind), self.SRows(q, kind))
+        return ToArray([Dot(row, eta) for row in B], kind)
 
     def CalcBdotTimesEta(self, q: npt.ArrayLike, eta: npt.ArrayLike) -> np.ndarray:
         """Ḃ(q, η) η = J̇_r q̇ + J_r Ṡ η along q̇ = S η (the term in eq. 11), shape (p,)."""
@@ -432,17 +432,17 @@ class MobileManipulatorModel:
         sin, cos = SinCosFor(kind)
         atan2, sqrt = kind.atan2, kind.sqrt
         S = self.SRows(q, kind)
-        qdot = [_Dot(row, eta) for row in S]
+        qdot = [Dot(row, eta) for row in S]
         d = self._Point(q, qdot, kind)
         r = self._task.CalcPosture(d["R"], d["p"], atan2, sqrt)
         Jr = self._JrRows(d, kind)
-        B = _MatMulRows(Jr, S)
+        B = MatMul(Jr, S)
         bias = self._task.CalcBias(d, atan2, sqrt)
         if bias is None:
             bias = self._BiasByDual(q, qdot, kind)
         Sd_b = self._base.CalcSdot(self._BaseQ(q), eta[: self._mb], sin, cos)
         # J_r Ṡ η: Ṡ is zero outside the base's rows.
-        Sd_eta = [_Dot(row, eta[: self._mb]) for row in Sd_b]
+        Sd_eta = [Dot(row, eta[: self._mb]) for row in Sd_b]
         Bdot_eta = []
         for i in range(self._p):
             total = bias[i]
@@ -490,12 +490,12 @@ class MobileManipulatorModel:
                 continue
             if self._n_extra:
                 DJr = [list(row) + [0.0] * self._n_extra for row in DJr]
-            DB = _MatMulRows(DJr, S)
+            DB = MatMul(DJr, S)
             if j < self._mb:
                 e_j = [1.0 if k == j else 0.0 for k in range(self._mb)]
                 DS = self._ScatterBaseRows(self._base.CalcSdot(self._BaseQ(q), e_j, sin, cos),
                                            self._m)
-                JrDS = _MatMulRows(Jr, DS)
+                JrDS = MatMul(Jr, DS)
                 DB = [[_AddSkip(a, b) for a, b in zip(ra, rb)] for ra, rb in zip(DB, JrDS)]
             out.append(DB)
         return out
@@ -612,9 +612,9 @@ class MobileManipulatorModel:
         def Build():
             def Implementation(tape, q, eta):
                 S = self.SRows(q, TRACE)
-                qdot = [_Dot(row, eta) for row in S]
+                qdot = [Dot(row, eta) for row in S]
                 r, B, _ = self.TaskTerms(q, eta, TRACE)  # Ḃη unused: not generated
-                return [qdot, r, [_Dot(row, eta) for row in B]]
+                return [qdot, r, [Dot(row, eta) for row in B]]
 
             return Trace("plant_outputs", Implementation, {"q": self._n, "eta": self._m},
                          doc=f"(qdot, r, rdot) of {self.name}, generated from "
@@ -628,7 +628,7 @@ class MobileManipulatorModel:
         sin, cos = SinCosFor(kind)
         S = self.SRows(q, kind)
         Sd_b = self._base.CalcSdot(self._BaseQ(q), eta[: self._mb], sin, cos)
-        Sd_eta = [_Dot(row, eta[: self._mb]) for row in self._ScatterBaseRows(Sd_b, self._mb)]
+        Sd_eta = [Dot(row, eta[: self._mb]) for row in self._ScatterBaseRows(Sd_b, self._mb)]
         return S, Sd_eta
 
     def __repr__(self):
@@ -644,31 +644,6 @@ def _Promote(v, kind):
     if kind == ScalarKind.AUTODIFF:
         return AutoDiffXd(float(v))
     return Expression(float(v))
-
-
-def _Dot(row, vec):
-    total = row[0] * vec[0]
-    for a, b in zip(row[1:], vec[1:]):
-        total = total + a * b
-    return total
-
-
-def _MatMulRows(A, B):
-    """A (list of rows) @ B (list of rows), skipping exact float zeros of B."""
-    cols = len(B[0])
-    out = []
-    for row in A:
-        out_row = []
-        for j in range(cols):
-            total = 0.0
-            for a, brow in zip(row, B):
-                b = brow[j]
-                if isinstance(b, float) and b == 0.0:
-                    continue
-                total = total + (a if (isinstance(b, float) and b == 1.0) else a * b)
-            out_row.append(total)
-        out.append(out_row)
-    return out
 
 
 def _AddSkip(a, b):
