@@ -40,6 +40,7 @@ if TYPE_CHECKING:
     from mm_drake.systems.closed_loop import SimulationResult
 
 __all__ = [
+    "CoordinateLabel",
     "DrawActuators",
     "DrawConstraintAndManipulability",
     "DrawJointLimits",
@@ -86,6 +87,12 @@ def _Label(name: str) -> str:
         letters, rest = match.group(1), match.group(2) or ""
         return f"{letters}{_DOT}{rest}"
     return _Greek(name)
+
+
+def CoordinateLabel(name: str) -> str:
+    """The label the figures give a coordinate or velocity name (``theta4dot`` -> ``θ̇4``),
+    for other modules' figures."""
+    return _Label(name)
 
 
 def _TauLabel(eta_name: str) -> str:

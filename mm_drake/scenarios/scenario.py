@@ -31,7 +31,9 @@ Trajectories are named by ``kind`` (``"circle"``, ``"lemniscate"``, ``"point_to_
 ``"pose_point_to_point"``, rotations as nested tuples of rows) with the keyword arguments of the
 class in :mod:`mm_drake.trajectories`; ``"filtered_targets"`` is a teleoperated target's filtered
 reference (:class:`mm_drake.reference_filter.FilteredTargets`, what ``mm-drake teleop`` saves to
-replay a session); the scenario's duration is passed on unless given.
+replay a session); ``"plan"`` is a plan file's task posture (``file``, relative to the scenario
+file's folder; :func:`PlanFileTrajectory`, what ``mm-drake plan --track`` runs); the
+scenario's duration is passed on unless given.
 
 ``relative = true`` places the trajectory at the robot's start: its postures are offsets from
 where q0 puts the end effector (q0 itself, also when ``initial_task_error`` is given):
@@ -105,8 +107,19 @@ if TYPE_CHECKING:
     from mm_drake.systems.closed_loop import ClosedLoop, SimulationResult
     from mm_drake.trajectories import DesiredTrajectory
 
-__all__ = ["CONTROLLER_OPTIONS", "DEFAULT_NATURAL_FREQUENCY", "LoadScenario", "RELATIVE_KINDS",
-           "SCENARIO_FIELDS", "Scenario", "ScenarioFromDict", "TRAJECTORY_KINDS"]
+__all__ = ["CONTROLLER_OPTIONS", "DEFAULT_NATURAL_FREQUENCY", "LoadScenario",
+           "PlanFileTrajectory", "RELATIVE_KINDS", "SCENARIO_FIELDS", "Scenario",
+           "ScenarioFromDict", "TRAJECTORY_KINDS"]
+
+
+def PlanFileTrajectory(file: str, hold: bool = True) -> DesiredTrajectory:
+    """The task posture of the plan in a plan file (the trajectory kind ``"plan"``):
+    ``mm_drake.planning.LoadPlan(file).PostureTrajectory(hold=hold)``, the plan's own
+    kinematics at its state; ``hold`` holds its end after its duration."""
+    from mm_drake.planning import LoadPlan
+
+    return LoadPlan(file).PostureTrajectory(hold=hold)
+
 
 #: Trajectory kinds a scenario may name, and their classes.
 TRAJECTORY_KINDS = {
@@ -118,6 +131,7 @@ TRAJECTORY_KINDS = {
     "pose_circle": _trajectories.PoseCircle,
     "pose_point_to_point": _trajectories.PosePointToPoint,
     "filtered_targets": FilteredTargets,
+    "plan": PlanFileTrajectory,
 }
 
 _DURATION_KINDS = ("circle", "lemniscate", "constant", "pose_circle", "filtered_targets")
@@ -695,6 +709,12 @@ def ScenarioFromDict(data: dict, where: str = "scenario", base: Scenario | None 
             path = Path(robot).expanduser()
             if not path.is_absolute():
                 values["robot"] = str((Path(folder) / path).resolve())
+    trajectory = values.get("trajectory")
+    if (folder is not None and isinstance(trajectory, dict) and trajectory.get("kind") == "plan"
+            and isinstance(trajectory.get("file"), str)
+            and not Path(trajectory["file"]).expanduser().is_absolute()):
+        values["trajectory"] = {**trajectory, "file": str(
+            (Path(folder) / Path(trajectory["file"]).expanduser()).resolve())}
     scene = values.get("scene")
     if scene is not None and folder is not None and not Path(scene).expanduser().is_absolute():
         values["scene"] = str((Path(folder) / Path(scene).expanduser()).resolve())
