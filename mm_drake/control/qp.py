@@ -82,10 +82,13 @@ from mm_drake.validation import NonNegative, Positive
 if TYPE_CHECKING:
     from collections.abc import Callable, Sequence
 
+    import numpy.typing as npt
+
     from mm_drake.control.task_space import TaskSpaceLaw
     from mm_drake.dynamics.limits import ActuatorLimits
     from mm_drake.dynamics.multibody import MultibodyWorkspace
     from mm_drake.dynamics.reduced import ReducedDynamics
+    from mm_drake.kinematics.model import MobileManipulatorModel
     from mm_drake.robots.robot import Robot
     from mm_drake.scene import DistanceQuery
 
@@ -152,6 +155,66 @@ class FrictionBudget:
             object.__setattr__(self, "normal_load",
                                float(loads[0]) if loads.size == 1 and np.ndim(self.normal_load)
                                == 0 else tuple(loads.tolist()))
+
+    #: The pyramid's faces: the signs of (traction, lateral force), in the order of the rows.
+    FACES = ((1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0))
+
+    @staticmethod
+    def Mode(model: MobileManipulatorModel) -> str:
+        """``"wheels"`` (a wheel-level differential drive: λ = (lateral, traction left,
+        traction right)) or ``"base"`` (a base-level one: λ its lateral force, τ_v its
+        traction) for ``model``; any other base is refused (ValueError)."""
+        from mm_drake.wheels.base import DifferentialDriveWheelBase
+
+        k = model.num_constraints()
+        if isinstance(model.base, DifferentialDriveWheelBase):
+            if k != 3:
+                raise ValueError("a wheel-level friction budget needs λ = (lateral, traction "
+                                 f"left, traction right); the model has {k} constraints")
+            return "wheels"
+        if k != 1 or "lateral" not in model.constraint_names()[0]:
+            raise ValueError(f"a base-level friction budget needs a differential drive's one "
+                             f"lateral constraint; {model.name!r} has {k} constraints "
+                             f"{list(model.constraint_names())}")
+        if model.actuator_velocity_names()[0] != "v":
+            raise ValueError("a base-level friction budget reads the base's traction force as "
+                             "the first actuator's τ (a differential drive's v with E = S)")
+        return "base"
+
+    def Pyramid(self, mode: str, loads: npt.ArrayLike, num_actuators: int
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The pyramid as rows ``G_λ λ + G_τ τ <= b`` (see the class docstring), for the normal
+        ``loads`` [N] (base level: their sum counts; wheel level: one per driven wheel):
+        (G_λ (rows × k), G_τ (rows × m), b (rows)), rows in the order of :attr:`FACES` (per
+        wheel at the wheel level). Written on the loads' own scalars (float, or AutoDiffXd
+        for a planner's derivatives with respect to q), so the QP controller and the planner
+        keep one pyramid."""
+        loads = np.atleast_1d(np.asarray(loads))
+        mu = self.mu * self.safety
+        zero = 0.0 * loads[0]
+        rows_lambda, rows_tau, bounds = [], [], []
+        if mode == "base":
+            total = np.sum(loads)
+            for st, sl in self.FACES:
+                rows_lambda.append([sl + zero])
+                rows_tau.append([st + zero] + [zero] * (num_actuators - 1))
+                bounds.append(mu * total)
+        elif mode == "wheels":
+            if loads.size != 2:
+                raise ValueError(f"the wheel-level friction budget needs one normal load per "
+                                 f"driven wheel (2); got {loads.tolist()}")
+            total = loads[0] + loads[1]
+            for wheel in range(2):
+                share = loads[wheel] / total
+                for st, sl in self.FACES:
+                    row = [sl * share, zero, zero]
+                    row[1 + wheel] = st + zero
+                    rows_lambda.append(row)
+                    rows_tau.append([zero] * num_actuators)
+                    bounds.append(mu * loads[wheel])
+        else:
+            raise ValueError(f"mode must be 'base' or 'wheels'; got {mode!r}")
+        return np.array(rows_lambda), np.array(rows_tau), np.array(bounds)
 
 
 @dataclass(frozen=True)
@@ -531,26 +594,11 @@ class TaskSpaceQp:
     def _FrictionLayout(self, friction):
         if friction is None:
             return ()
-        from mm_drake.wheels.base import DifferentialDriveWheelBase
-
-        model = self.model
-        base = model.base
-        k = model.num_constraints()
+        self._friction_mode = friction.Mode(self.model)
         faces = ("++", "+-", "-+", "--")
-        if isinstance(base, DifferentialDriveWheelBase):
-            if k != 3:
-                raise ValueError("a wheel-level friction budget needs λ = (lateral, traction "
-                                 f"left, traction right); the model has {k} constraints")
-            self._friction_mode = "wheels"
-            return tuple(f"{wheel}{face}" for wheel in base.wheel_names for face in faces)
-        if k != 1 or "lateral" not in model.constraint_names()[0]:
-            raise ValueError(f"a base-level friction budget needs a differential drive's one "
-                             f"lateral constraint; {model.name!r} has {k} constraints "
-                             f"{list(model.constraint_names())}")
-        if model.actuator_velocity_names()[0] != "v":
-            raise ValueError("a base-level friction budget reads the base's traction force as "
-                             "the first actuator's τ (a differential drive's v with E = S)")
-        self._friction_mode = "base"
+        if self._friction_mode == "wheels":
+            return tuple(f"{wheel}{face}" for wheel in self.model.base.wheel_names
+                         for face in faces)
         return tuple(f"base{face}" for face in faces)
 
     # ---- one step ------------------------------------------------------------------------
@@ -632,28 +680,12 @@ class TaskSpaceQp:
                                  "wheels), or a robot whose contact points give the static "
                                  "load")
             loads = self._normal_loads(workspace, q)
-        loads = np.atleast_1d(np.asarray(loads, dtype=float))
-        mu = budget.mu * budget.safety
-        r0 = self._row_friction
-        faces = ((1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0))
-        m = self._m
-        if self._friction_mode == "base":
-            # The traction is τ_v (the force along the heading), the lateral force λ.
-            total = float(np.sum(loads))
-            for k, (st, sl) in enumerate(faces):
-                A[r0 + k, :m] = scale * (st * T[0] + sl * L[0])
-                bu[r0 + k] = scale * (mu * total - st * t0[0] - sl * l0[0])
-            return
-        if loads.size != 2:
-            raise ValueError(f"the wheel-level friction budget needs one normal load per "
-                             f"driven wheel (2); got {loads.tolist()}")
-        total = float(np.sum(loads))
-        for wheel in range(2):
-            share = loads[wheel] / total
-            for k, (st, sl) in enumerate(faces):
-                r = r0 + 4 * wheel + k
-                A[r, :m] = scale * (st * L[1 + wheel] + sl * share * L[0])
-                bu[r] = scale * (mu * loads[wheel] - st * l0[1 + wheel] - sl * share * l0[0])
+        # λ = L η̇ + l0 and τ = T η̇ + t0 (affine in η̇), into the pyramid G_λ λ + G_τ τ <= b.
+        G_lambda, G_tau, b = budget.Pyramid(self._friction_mode,
+                                            np.asarray(loads, dtype=float), self._m)
+        rows = slice(self._row_friction, self._row_friction + len(b))
+        A[rows, :self._m] = scale * (G_lambda @ L + G_tau @ T)
+        bu[rows] = scale * (b - G_lambda @ l0 - G_tau @ t0)
 
     def _DistanceRows(self, ws, q, qdot, Sd_eta, S):
         """The distance barrier's rows, the closest pairs in the slots."""

@@ -128,6 +128,13 @@ def PlanTrajectory(robot: Robot, q0: npt.ArrayLike, goal: EndEffectorGoal | Base
         if not isinstance(scene, Scene):
             raise ValueError(f"scene must be an mm_drake.scene.Scene or None; got "
                              f"{type(scene).__name__}")
+    if scene is not None and options.distances and len(scene):
+        from mm_drake.scene import RobotCollisionGeometry
+
+        if not RobotCollisionGeometry(robot, options.collision_geometry).links:
+            raise ValueError(f"PlanTrajectory: {robot.name!r} has no collision geometry to keep "
+                             f"the scene {scene.name!r}'s distances with; plan without the "
+                             "scene, or with PlanOptions(distances=False)")
     if isinstance(initial_guess, str) and initial_guess not in INITIAL_GUESSES:
         raise ValueError(f"initial_guess must be one of {list(INITIAL_GUESSES)} or a Plan; got "
                          f"{initial_guess!r}")
@@ -203,7 +210,8 @@ def PlanTrajectory(robot: Robot, q0: npt.ArrayLike, goal: EndEffectorGoal | Base
         raise PlanningError(
             f"PlanTrajectory ({options.dynamics} dynamics, {N} knots, "
             f"{transcription.prog.num_vars()} variables, objective {options.objective!r}) did "
-            "not converge: tried " + "; ".join(a.Words() for a in attempts)
+            f"not converge within {options.max_iterations} iterations to a violation of "
+            f"{options.feasibility_tolerance:g}: tried " + "; ".join(a.Words() for a in attempts)
             + ". Try more knots, a longer max_duration, looser tolerances on the goal, or "
             "another initial guess")
     h, X, U = transcription.Knots(kept)
@@ -226,12 +234,15 @@ def PlanKinematicTrajectory(robot: Robot, q0: npt.ArrayLike, goal: EndEffectorGo
 
 def _KinematicOf(options, duration):
     """The kinematic variant's options for the reduced plan's guess: the same knots, limits,
-    distances and goal; a fixed duration kept, a free one minimized."""
+    distances and goal, over the guess's duration (the reduced plan's own if fixed), the least
+    acceleration ∫ Σ η̇_j² dt (a kinematic minimum time is not defined without acceleration
+    limits, and a smooth guess is what the reduced program starts best from)."""
     from dataclasses import replace
 
-    return replace(options, dynamics="kinematic", friction=None,
-                   objective="time" if options.duration is None else "effort",
-                   solver=options.solver)
+    duration = options.duration if options.duration is not None else duration
+    return replace(options, dynamics="kinematic", friction=None, objective="effort",
+                   duration=duration, min_duration=min(options.min_duration, duration),
+                   max_duration=max(options.max_duration, duration), solver=options.solver)
 
 
 def _InputScale(robot, options, limits, dynamics, q0):

@@ -94,7 +94,8 @@ class EndEffectorGoal:
         if len(self.target) != p:
             raise ValueError(
                 f"EndEffectorGoal: target has {len(self.target)} numbers; the robot's task "
-                f"{model.task!r} has p = {p} coordinates {list(model.task_coordinate_names())}")
+                f"{model.task.name!r} has p = {p} coordinates "
+                f"{list(model.task_coordinate_names())}")
 
     def AsDict(self) -> dict:
         return {"kind": self.kind, **asdict(self)}
@@ -257,6 +258,11 @@ class PlanOptions:
             raise ValueError(f"{owner}: objective 'effort' needs a fixed duration (with T free "
                              "the effort falls as T grows); give duration=..., or objective "
                              "'sum' with a time_weight")
+        if self.duration is not None and not (self.min_duration <= self.duration
+                                              <= self.max_duration):
+            raise ValueError(f"{owner}: duration ({self.duration!r} s) must be within "
+                             f"[min_duration, max_duration] = [{self.min_duration!r}, "
+                             f"{self.max_duration!r}] s")
         NonNegative("time_weight", self.time_weight, "1/s", owner=owner)
         NonNegative("effort_weight", self.effort_weight, owner=owner)
         for name in ("efforts", "speeds", "joint_limits", "distances"):
@@ -289,6 +295,15 @@ class PlanOptions:
             object.__setattr__(self, "acceleration_limits",
                                float(a[0]) if np.ndim(self.acceleration_limits) == 0
                                else tuple(a.tolist()))
+        if (self.dynamics == "kinematic" and self.objective == "time" and self.duration is None
+                and self.acceleration_limits is None):
+            # Without a bound on η̇ the kinematic model's minimum time is not defined: η may
+            # jump between knots, and the solver stops at min_duration whatever the motion.
+            raise ValueError(f"{owner}: the kinematic variant's minimum time (objective 'time', "
+                             "duration free) needs acceleration_limits (|η̇_j| <= a_j); give "
+                             "acceleration_limits=..., a fixed duration=..., or plan on the "
+                             "reduced dynamics (dynamics='reduced'), whose effort limits bound "
+                             "the time")
         NonNegative("joint_limit_margin", self.joint_limit_margin, "m or rad", owner=owner)
         if not 0.0 <= NonNegative("speed_margin", self.speed_margin, owner=owner) < 1.0:
             raise ValueError(f"{owner}: speed_margin must be in [0, 1); got "

@@ -452,7 +452,7 @@ class Transcription:
             # ∫ Σ u'² dt by the trapezoid rule (u' = u / u_ref: dimensionless).
             weights = np.full(N, 1.0)
             weights[0] = weights[-1] = 0.5
-            total = sum(w * self.U[k].dot(self.U[k]) for k, w in enumerate(weights))
+            total = sum(w * sum(u * u for u in self.U[k]) for k, w in enumerate(weights))
             if options.duration is not None:
                 h = options.duration / (N - 1)
                 prog.AddQuadraticCost(effort_weight * h * total, is_convex=True)
@@ -506,6 +506,18 @@ class Transcription:
                                result.get_solution_result().name, None if code is None
                                else int(code), worst, group, seconds, success)
         return result, attempt
+
+    def Defects(self, h: float, X: np.ndarray, U: np.ndarray) -> np.ndarray:
+        """The collocation defects ẋ_c − f(x_c, u_c) ((N − 1) × nx, in the state's rates) of
+        the knots h, X (N × nx) and U (N × nu, physical: τ or η̇): zero where the cubic obeys
+        the dynamics at each interval's midpoint (the program keeps h times them)."""
+        X = np.asarray(X, dtype=float)
+        U = np.asarray(U, dtype=float) / self.u_scale
+        out = []
+        for k in range(len(X) - 1):
+            _, _, xdc, _, _, _, fc, _ = self.Midpoint(float(h), X[k], U[k], X[k + 1], U[k + 1])
+            out.append(xdc - fc)
+        return np.array(out)
 
     def Violations(self, z: np.ndarray) -> dict:
         """The largest violation of each constraint group at the decision vector ``z``."""
@@ -641,30 +653,20 @@ class GoalRows:
 
 
 class _FrictionRows:
-    """The friction budget's pyramid at one knot, rows <= 0 (the QP's,
-    ``mm_drake.control.qp.FrictionBudget``): at the base level ±τ_v ± λ_lat − μN <= 0, at the
-    wheel level per wheel ±traction_i ± λ_lat N_i/ΣN − μN_i <= 0; λ from the reduced
-    dynamics' ``CalcConstraintForce`` (AutoDiffXd), N the static wheel loads at q
-    (``mm_drake.dynamics.loads.WheelLoads``; their change with q by central differences)."""
+    """The friction budget's pyramid at one knot, rows <= 0: the QP's own
+    (``FrictionBudget.Pyramid``, one implementation), G_λ(N) λ + G_τ τ − b(N), evaluated on
+    AutoDiffXd for its Jacobian; λ from the reduced dynamics' ``CalcConstraintForce``
+    (AutoDiffXd), N the static wheel loads at q (``mm_drake.dynamics.loads.WheelLoads``; their
+    change with q by central differences), rows in units of the robot's weight."""
 
     def __init__(self, robot, dynamics, budget, loads, u_scale):
-        from mm_drake.wheels.base import DifferentialDriveWheelBase
-
         model = robot.model
         self.n, self.m = model.num_positions(), model.num_actuators()
         self.k = model.num_constraints()
-        self.mu = budget.mu * budget.safety
+        self.budget = budget
+        self.mode = budget.Mode(model)
         self.scale = np.asarray(u_scale, dtype=float)
-        self.wheels = isinstance(model.base, DifferentialDriveWheelBase)
-        if self.wheels:
-            if self.k != 3:
-                raise ValueError("a wheel-level friction budget needs λ = (lateral, traction "
-                                 f"left, traction right); the model has {self.k} constraints")
-        elif self.k != 1 or model.actuator_velocity_names()[0] != "v":
-            raise ValueError(f"a base-level friction budget needs a differential drive's one "
-                             f"lateral constraint and τ_v first; {model.name!r} has "
-                             f"{list(model.constraint_names())} and "
-                             f"{list(model.actuator_velocity_names())}")
+        self.wheels = self.mode == "wheels"
         self.size = 8 if self.wheels else 4
         self._ad = dynamics.ToAutoDiffXd()
         self._ws_ad = self._ad.CreateWorkspace()
@@ -680,13 +682,13 @@ class _FrictionRows:
             dynamics.multibody_dynamics.plant.CreateDefaultContext()))
 
     def Loads(self, q: np.ndarray) -> np.ndarray:
-        """The normal loads [N] at q: one (base level: both wheels) or one per wheel."""
+        """The normal loads [N] at q: the budget's (one, or one per wheel) or the static
+        share of the weight on each driven wheel."""
         if self._fixed is not None:
             return np.atleast_1d(np.asarray(self._fixed, dtype=float))
         # WheelLoads reads the centre of mass from the workspace's context: set it to q.
         self._dynamics.multibody_dynamics.CalcFramePose(q, workspace=self._ws)
-        loads = np.asarray(self._loads(self._ws, q), dtype=float)
-        return np.array([loads.sum()]) if not self.wheels else loads
+        return np.asarray(self._loads(self._ws, q), dtype=float)
 
     def _LoadsAndGradient(self, q):
         N0 = self.Loads(q)
@@ -710,30 +712,18 @@ class _FrictionRows:
     def Rows(self, x: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The pyramid's rows (<= 0 inside) in N, and their Jacobian w.r.t. (q, η, τ)."""
         n, m = self.n, self.m
+        nz = n + 2 * m
         lam, L = self.ConstraintForce(x, tau)
         loads, G = self._LoadsAndGradient(x[:n])
-        faces = ((1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0))
-        rows, J = [], []
-        G_full = np.zeros((G.shape[0], n + 2 * m))
+        G_full = np.zeros((loads.size, nz))
         G_full[:, :n] = G
-        if not self.wheels:
-            traction = tau[0]
-            D_traction = np.zeros(n + 2 * m)
-            D_traction[n + m] = 1.0
-            for st, sl in faces:
-                rows.append(st * traction + sl * lam[0] - self.mu * loads[0])
-                J.append(st * D_traction + sl * L[0] - self.mu * G_full[0])
-            return np.array(rows), np.array(J)
-        total = loads.sum()
-        D_total = G_full.sum(axis=0)
-        for w in range(2):
-            share = loads[w] / total
-            D_share = (G_full[w] * total - loads[w] * D_total) / (total * total)
-            for st, sl in faces:
-                rows.append(st * lam[1 + w] + sl * share * lam[0] - self.mu * loads[w])
-                J.append(st * L[1 + w] + sl * (share * L[0] + lam[0] * D_share)
-                         - self.mu * G_full[w])
-        return np.array(rows), np.array(J)
+        D_tau = np.zeros((m, nz))
+        D_tau[:, n + m:] = np.eye(m)
+        G_lambda, G_tau, b = self.budget.Pyramid(self.mode, InitializeAutoDiff(loads, G_full)
+                                                 .ravel(), m)
+        rows = (G_lambda @ InitializeAutoDiff(lam, L).ravel()
+                + G_tau @ InitializeAutoDiff(tau, D_tau).ravel() - b)
+        return ExtractValue(rows).ravel(), ExtractGradient(rows)
 
     def __call__(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         nx = self.n + self.m
