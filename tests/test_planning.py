@@ -202,8 +202,10 @@ def test_cartbot_plan_friction(cartbot, cartbot_plan):
     _, X, U = plan.Sample(9)
     between = [Use(x, t) for x, t in zip(X, U)]
     # Between knots λ follows the interpolated state; the budget is kept at the knots only:
-    # measured 1.0x at 8 knots (stated in the report); 2 % of μ N allowed.
+    # measured 1.1 % over μ N at 8 knots; 2 % allowed. The plan reports that excess [N].
     assert max(between) <= 1.02
+    assert max(between) > 1.0 + 1e-4  # the excess exists, and the plan says it
+    assert plan.violations["between"]["friction"] > 0.0
 
 
 def test_cartbot_plan_distances(cartbot, cartbot_plan):

@@ -78,9 +78,9 @@ class Plan:
         violations: ``{"knots": {group: largest violation}, "between": {group: ...}}``: the
             program's constraints at the solution (``knots``: every row the solver saw, the
             collocation points' included) and, at ``options.check_samples`` points inside each
-            interval, the speeds, joint limits, efforts, accelerations and distances of the
+            interval, the speeds, joint limits, efforts, friction and distances of the
             interpolated plan (``between``), in each constraint's units (m/s or rad/s, m or
-            rad, N or N m, m).
+            rad, N or N m, m; friction: the pyramid's largest row, N).
         robot_spec, robot_options: the robot's name for files (a preset or a robot file) and
             its options; None when the plan was made from a Robot object alone (then
             :meth:`Save` needs them).

@@ -17,7 +17,8 @@ started from a guess that respects the wheels:
    whole duration; η from q̇ = S(q) η (exactly, the path being one the wheels can drive);
    coordinates outside the chain (wheel angles) integrated from it. Other bases move straight;
 3. for the reduced dynamics: the kinematic plan from that path (``initial_guess="kinematic"``,
-   the default), its τ from eq. 9 at its knots.
+   the default: the least acceleration over the guess's duration, or the plan's own fixed
+   duration), its τ from eq. 9 at its knots.
 
 The result is a :class:`~mm_drake.planning.plan.Plan` with the solver's attempts and the
 violations of every constraint at the knots and between them; a solve that does not converge
@@ -319,6 +320,10 @@ def _BetweenKnots(plan, transcription):
     if transcription.effort_index.size:
         j = transcription.effort_index
         out["efforts"] = float(max(0.0, np.max(np.abs(U[:, j]) - np.array(limits.effort)[j])))
+    if transcription.friction is not None:
+        # The pyramid's rows [N] at the interpolated state and τ (kept at the knots only).
+        rows = [np.max(transcription.friction.Rows(x, u)[0]) for x, u in zip(X, U)]
+        out["friction"] = float(max(0.0, max(rows)))
     if transcription.distances is not None:
         d = np.array([np.min(transcription.distances(x[:n])[0]) for x in X])
         out["distances"] = float(max(0.0, options.minimum_distance - float(np.min(d))))

@@ -194,7 +194,9 @@ class PlanOptions:
             distances against primitive obstacles, conservative by the cover) or
             ``"convex_hull"`` (the controller's; see ``transcription.DistanceRows``).
         acceleration_limits: None, one number or one per actuator: |η̇_j| <= a_j [m/s², rad/s²]
-            (the kinematic variant; the reduced dynamics bound τ instead).
+            (the kinematic variant; the reduced dynamics bound τ instead). The kinematic
+            variant's minimum time (objective ``"time"``, duration free) needs them: without a
+            bound on η̇ it is not defined (refused).
         joint_limit_margin: [m or rad] inside each joint limit.
         speed_margin: the fraction of each speed limit kept free (in [0, 1)).
         limits: the actuator limits (default: the robot's ``ActuatorLimits()``).
