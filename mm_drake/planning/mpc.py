@@ -25,8 +25,9 @@ accelerations and speeds (each divided by its limit). Constraints, the same as t
 and the QP controller's, from the same data:
 
 - *efforts*: τ_k = (Sᵀ E)⁻¹ (M(q_k) a_k + m(q_k, η_k)) (eq. 9, the robot's generated
-  ``InverseDynamicsTorqueFunction``: affine in a_k, its coefficients at the nominal state) within
-  the effort limits (``robot.ActuatorLimits()`` or ``MpcOptions.limits``) at knots 0 … N − 1;
+  ``InverseDynamicsTorqueFunction``: affine in a_k) within the effort limits
+  (``robot.ActuatorLimits()`` or ``MpcOptions.limits``) at knots 0 … N − 1; exact at knot 0,
+  beyond it with (Sᵀ E)⁻¹ M at the measured state and the bias (Sᵀ E)⁻¹ m at the nominal knot;
 - *speeds*: |η_k| within the speed limits (less ``speed_margin``), knots 1 … N;
 - *accelerations*: |a_k| <= ``acceleration_limits`` (also the linearization's trust region);
 - *joint limits*: q_k inside ``robot.position_limits()`` (``joint_limit_margin`` inside);
@@ -504,6 +505,7 @@ class RecedingHorizonQp:
             exact = replace(goal, position_tolerance=0.0, heading_tolerance=0.0)
             units = ["m", "m"] + (["rad"] if goal.phi is not None else [])
         self._goal_rows = GoalRows(model, exact)
+        self._jacobian_from_b = self._fast_goal and self._CheckJacobianFromB()
         self._goal_units = tuple(units)
         self._goal_weight = np.sqrt(np.array([options.position_weight if u == "m"
                                               else options.rotation_weight for u in units]))
@@ -538,13 +540,38 @@ class RecedingHorizonQp:
                     found.add(i)
         return np.array(sorted(found), dtype=int)
 
+    def _CheckJacobianFromB(self):
+        """Whether :meth:`_FrameAndJacobian` gives ``CalcJacobian``'s J at random q (every
+        coordinate a base's, an actuator's own or outside the chain's motion)."""
+        model, n, m = self.model, self.n, self.m
+        self._task_fn = model.GetCompiledTaskKinematics()
+        self._zero_eta = [0.0] * m
+        rng = np.random.default_rng(2)
+        S = np.array(self._config_fn(rng.uniform(-1, 1, n).tolist(), self._zero_eta)[0]
+                     ).reshape(n, m)
+        own = [(i, int(np.flatnonzero(S[i])[0])) for i in range(n)
+               if i not in self._base and np.count_nonzero(S[i]) == 1
+               and np.count_nonzero(S[:, np.flatnonzero(S[i])[0]]) == 1]
+        self._own_coordinates = np.array([i for i, _ in own], dtype=int)
+        self._own_actuators = np.array([j for _, j in own], dtype=int)
+        lower, upper = self.robot.position_limits()
+        bounded = np.isfinite(lower) & np.isfinite(upper)
+        for _ in range(2):
+            q = rng.uniform(-1.0, 1.0, n)
+            q[bounded] = lower[bounded] + (upper[bounded] - lower[bounded]) * rng.uniform(
+                0.2, 0.8, int(bounded.sum()))
+            J = np.asarray(model.CalcJacobian(q), dtype=float)
+            _, _, Jv, Jw = self._FrameAndJacobian(q)
+            if np.max(np.abs(Jv - J[3:6])) > 1e-9 or np.max(np.abs(Jw - J[0:3])) > 1e-9:
+                return False
+        return True
+
     def CreateWorkspace(self) -> _MpcWorkspace:
         """Fresh scratch for one evaluation context (queries, solver, dynamics workspace)."""
         ws = _MpcWorkspace(self.CreateWorkspace)
         ws.dynamics = self.dynamics.CreateWorkspace()
         ws.queries = self._MakeQueries()
-        ws.solver = MakeQpSolver(self.options.solver, self.num_variables, self.num_rows,
-                                     np.zeros(self.num_rows, dtype=bool))
+        ws.solver = self._MakeSolver()
         return ws
 
     def _MakeSolver(self):
@@ -614,19 +641,41 @@ class RecedingHorizonQp:
         if not self._fast_goal:
             out = [self._goal_rows(q) for q in Q]
             return np.array([e for e, _ in out]), np.array([J for _, J in out])
-        kin = self.model.CalcBatchKinematics(Q)
-        X, J = kin["X_WE"], kin["J"]
         K = len(Q)
         E = np.zeros((K, 6))
         D = np.zeros((K, 6, self.n))
-        for k in range(K):
-            R = X[k, :3, :3]
-            E[k, :3] = self._p_goal - X[k, :3, 3]
+        if self._jacobian_from_b:
+            frames = [self._FrameAndJacobian(q) for q in Q]
+        else:
+            kin = self.model.CalcBatchKinematics(Q)
+            frames = [(X[:3, 3], X[:3, :3], J[3:6], J[0:3]) for X, J in zip(kin["X_WE"],
+                                                                               kin["J"])]
+        for k, (p, R, Jv, Jw) in enumerate(frames):
+            E[k, :3] = self._p_goal - p
             e_R = np.array(LogSO3(list((self._R_goal @ R.T).reshape(9)), FLOAT))
             E[k, 3:] = e_R
-            D[k, :3] = -J[k, 3:6]
-            D[k, 3:] = -np.array(LeftJacobianInverseSO3(list(-e_R), FLOAT)) @ J[k, 0:3]
+            D[k, :3] = -Jv
+            D[k, 3:] = -np.array(LeftJacobianInverseSO3(list(-e_R), FLOAT)) @ Jw
         return E, D
+
+    def _FrameAndJacobian(self, q):
+        """(p_WE, R_WE, J_v, J_ω) at q from the generated task kinematics (r = (p, Log R),
+        B = [J_v; J_ω] S): the columns of J w.r.t. q are B's for a coordinate that is an
+        actuator's own speed, the planar base's in closed form (x, y: a translation; φ: a turn
+        about the vertical through (x, y)), zero for coordinates outside the chain (wheel
+        angles). Checked against ``CalcJacobian`` when the problem is built."""
+        from mm_drake.kinematics.so3 import ExpSO3
+
+        r, B, _ = self._task_fn(q.tolist(), self._zero_eta)
+        B = np.array(B).reshape(6, self.m)
+        p = np.array(r[:3])
+        R = np.array(ExpSO3(list(r[3:6]), FLOAT)).reshape(3, 3)
+        J = np.zeros((6, self.n))
+        ix, iy, iphi = self._base
+        J[0, ix] = J[1, iy] = 1.0
+        J[0, iphi], J[1, iphi], J[5, iphi] = -(p[1] - q[iy]), p[0] - q[ix], 1.0
+        J[:, self._own_coordinates] = B[:, self._own_actuators]
+        return p, R, J[:3], J[3:]
 
     def TorqueRows(self, ws: _MpcWorkspace, q: np.ndarray, eta: np.ndarray
                    ) -> tuple[np.ndarray, np.ndarray]:
@@ -641,6 +690,10 @@ class RecedingHorizonQp:
             unit[j] = 1.0
             T[:, j] = np.array(fn(ws.dynamics, ql, el, unit)) - t0
         return T, t0
+
+    def BiasTorque(self, ws: _MpcWorkspace, q: np.ndarray, eta: np.ndarray) -> np.ndarray:
+        """t0 = τ(q, η, a = 0) of eq. 9: the torque that holds the velocities."""
+        return np.array(self._tau_fn(ws.dynamics, q.tolist(), eta.tolist(), [0.0] * self.m))
 
     def DistanceRows(self, ws: _MpcWorkspace, q: np.ndarray, t: float,
                      obstacles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -704,39 +757,41 @@ class RecedingHorizonQp:
         f = np.zeros(nz)
         # ---- the goal's cost at knots 1 … N (and its error at knot 0, for the record) -----------
         E, D = self.GoalErrors(Q)
-        for k in range(1, N + 1):
-            w = options.terminal_weight if k == N else 1.0
-            L = self._goal_weight[:, None] * (D[k] @ Qz[k])
-            c = self._goal_weight * E[k]
-            Hq[:Z, :Z] += 2.0 * w * L.T @ L
-            f[:Z] += 2.0 * w * L.T @ c
-        # ---- accelerations and speeds -----------------------------------------------------------
-        wa = options.acceleration_weight / np.tile(self._a_limit, N) ** 2
-        Hq[np.arange(Z), np.arange(Z)] += 2.0 * wa
-        f[:Z] += 2.0 * wa * abar.reshape(Z)
-        wv = options.speed_weight / self._v_ref ** 2
-        for k in range(1, N + 1):
-            Hv = Hz[k] * np.sqrt(wv)[:, None]
-            Hq[:Z, :Z] += 2.0 * Hv.T @ Hv
-            f[:Z] += 2.0 * Hv.T @ (np.sqrt(wv) * H[k])
+        # Each cost is ‖c + L δa‖² summed over the knots: rows of every knot stacked.
+        knot_w = np.ones(N)
+        knot_w[-1] = options.terminal_weight
+        scale = np.sqrt(knot_w)[:, None] * self._goal_weight[None, :]  # N × rows
+        L = [(scale[:, :, None] * np.einsum("kin,knz->kiz", D[1:], Qz[1:])).reshape(-1, Z)]
+        c = [(scale * E[1:]).reshape(-1)]
+        wv = np.sqrt(options.speed_weight) / self._v_ref
+        L.append((wv[None, :, None] * Hz[1:]).reshape(-1, Z))
+        c.append((wv[None, :] * H[1:]).reshape(-1))
         if self.posture is not None and options.posture_weight > 0.0:
             keep = np.ones(n, dtype=bool)
             keep[list(self._base[:2])] = False
             w = math.sqrt(options.posture_weight)
-            for k in range(1, N + 1):
-                L = w * Qz[k][keep]
-                c = w * (Q[k][keep] - self.posture[keep])
-                Hq[:Z, :Z] += 2.0 * L.T @ L
-                f[:Z] += 2.0 * L.T @ c
+            L.append(w * Qz[1:, keep].reshape(-1, Z))
+            c.append(w * (Q[1:, keep] - self.posture[keep]).reshape(-1))
+        # LᵀL block by block: numpy's BLAS threads a product of the stacked rows, and on a
+        # loaded machine those threads wait for each other (measured ~100x slower at this
+        # size); the blocks stay below its threading threshold.
+        for Lb, cb in zip(L, c):
+            for first in range(0, len(Lb), 8):
+                rows = Lb[first:first + 8]
+                Hq[:Z, :Z] += 2.0 * rows.T @ rows
+                f[:Z] += 2.0 * rows.T @ cb[first:first + 8]
+        wa = options.acceleration_weight / np.tile(self._a_limit, N) ** 2
+        Hq[np.arange(Z), np.arange(Z)] += 2.0 * wa
+        f[:Z] += 2.0 * wa * abar.reshape(Z)
         # ---- the constraint rows ----------------------------------------------------------------
         clearance = math.inf
         iterations, qp_time, slack_max = 0, 0.0, 0.0
         T0, t0 = self.TorqueRows(ws, q0, eta0)
         delta = None
         status = "solved"
-        # A fresh DAQP model per step: for this problem's size its set-up and cold solve cost
-        # less than updating the last model (bench_planning.py measures both).
-        solver = ws.solver = self._MakeSolver()
+        # The workspace's solver: DAQP starts from the last step's working set (the plans of
+        # consecutive steps share most of their active constraints).
+        solver = ws.solver
         A = np.zeros((self.num_rows, nz))
         bl, bu = solver.bl, solver.bu
         bl[:], bu[:] = -np.inf, np.inf
@@ -774,7 +829,9 @@ class RecedingHorizonQp:
             j = self._effort_index
             if not j.size:
                 break
-            T, tk = (T0, t0) if k == 0 else self.TorqueRows(ws, Q[k], H[k])
+            # τ_k = T a_k + t0_k: T (the reduced inertia through (Sᵀ E)⁻¹) taken at the
+            # measured state for every knot, t0_k (the bias and gravity) at each knot.
+            T, tk = (T0, t0) if k == 0 else (T0, self.BiasTorque(ws, Q[k], H[k]))
             r = slice(row, row + j.size)
             cols = slice(k * m, (k + 1) * m)
             A[r, cols] = T[j]
