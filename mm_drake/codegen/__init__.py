@@ -19,12 +19,14 @@ returns the generated function compiled to C (the same bits; the cases where Pyt
 are handed to the generated Python, so errors and tracebacks are unchanged). The environment
 variable ``MM_DRAKE_COMPILED`` (``auto``, ``off``, ``on``) or :func:`UseCompiledCode` chooses;
 with ``off`` the Python functions run and ``pdb`` steps into them.
+
+Identity (:mod:`.generate`): generated code is keyed by its source (``fn.code_key``, a hash);
+run-time numbers such as a control law's gains are a bound vector of the function, not
+constants of its code (:func:`Generated`, :func:`Rebind`), so one code serves every value;
+:func:`GenerationCounts` counts what this process traced and compiled.
 """
 
 from __future__ import annotations
-
-from collections.abc import Callable, Hashable
-from typing import TypeVar
 
 from mm_drake.codegen.compiled import (
     CACHE_DIR_VARIABLE,
@@ -34,11 +36,21 @@ from mm_drake.codegen.compiled import (
     CompiledCodeUnavailableError,
     UseCompiledCode,
 )
+from mm_drake.codegen.counts import GenerationCounts
+from mm_drake.codegen.generate import (
+    Cached,
+    CodeStructure,
+    Generated,
+    Parametrized,
+    Rebind,
+    Trace,
+)
 from mm_drake.codegen.source import (
     GENERATED_DIR_VARIABLE,
     Compile,
     Emit,
     GeneratedSources,
+    SourceKey,
     WriteGeneratedSources,
 )
 from mm_drake.codegen.tracer import TRACE_MATH, Cond, Param, Tape, TracingError, Var
@@ -49,14 +61,20 @@ __all__ = [
     "GENERATED_DIR_VARIABLE",
     "TRACE_MATH",
     "Cached",
+    "CodeStructure",
     "Compile",
     "Compiled",
     "CompiledCodeStatus",
     "CompiledCodeUnavailableError",
     "Cond",
     "Emit",
+    "Generated",
     "GeneratedSources",
+    "GenerationCounts",
     "Param",
+    "Parametrized",
+    "Rebind",
+    "SourceKey",
     "Tape",
     "Trace",
     "TracingError",
@@ -64,51 +82,3 @@ __all__ = [
     "Var",
     "WriteGeneratedSources",
 ]
-
-_T = TypeVar("_T")
-
-
-def Trace(name: str, implementation: Callable, inputs: dict, *, bindings: dict | None = None,
-          doc: str = "", vectorized: bool = False) -> Callable:
-    """Generates the float function ``name`` from a scalar-generic implementation.
-
-    Args:
-        name: the generated function's name (an identifier).
-        implementation: called once as ``implementation(tape, *args)`` with, for each entry of
-            ``inputs`` in order, a list of traced scalars (size given) or an opaque
-            :class:`Param` (size None); returns the outputs (scalars or nested lists of them).
-        inputs: argument name -> vector size, or None for an opaque argument.
-        bindings: globals of the generated code (functions it calls, error classes).
-        doc: the generated function's docstring.
-        vectorized: generate numpy code over N samples at once: each vector argument is a
-            (size, N) array and every output an array of N values (or a constant).
-
-    Returns:
-        The generated function; it takes the arguments of ``inputs`` (sequences of floats of the
-        given sizes, opaque objects) and returns the outputs as (nested) tuples of floats. It is
-        the generated Python function (:func:`Compile`) or, unless ``vectorized`` and where a C
-        compiler is found (:mod:`.compiled`, mode ``MM_DRAKE_COMPILED``), its compiled
-        counterpart, which returns the same bits and hands the cases where Python would raise
-        to the Python function.
-    """
-    tape = Tape(name)
-    for key, value in (bindings or {}).items():
-        tape.Bind(key, value)
-    args = [tape.Opaque(arg) if size is None else tape.Input(arg, size)
-            for arg, size in inputs.items()]
-    outputs = implementation(tape, *args)
-    python = Compile(tape, outputs, doc, vectorized)
-    if vectorized:
-        return python
-    return Compiled(tape, outputs, python) or python
-
-
-def Cached(owner: object, key: Hashable, build: Callable[[], _T]) -> _T:
-    """``build()`` once per ``owner`` and ``key``: the one memo of generated functions (they are
-    immutable, so sharing them between contexts and threads is safe)."""
-    store = owner.__dict__.setdefault("_generated_functions", {})
-    try:
-        return store[key]
-    except KeyError:
-        value = store[key] = build()
-        return value

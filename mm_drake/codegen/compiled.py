@@ -22,10 +22,11 @@ returns) exactly as it always does, with its own traceback through the generated
 - a call that raises an ``Exception`` or returns anything but lists or tuples of floats of the
   right lengths (the calls are repeatable: they write a workspace and read it back).
 
-The compiled function carries the Python function's ``source`` and ``filename``, its
-``__wrapped__`` (so ``inspect.getsource`` shows the generated Python) and ``c_source``; its
+The compiled function carries the Python function's ``source``, ``filename`` and ``code_key``,
+its ``__wrapped__`` (so ``inspect.getsource`` shows the generated Python) and ``c_source``; its
 ``python`` attribute is the Python function itself, and ``fallbacks`` counts the calls it handed
-to it.
+to it. Bound vectors (``Tape.BoundVector``: run-time numbers) are bindings of the function, not
+constants of its C: :func:`RebindCompiled` makes the same module's function for other values.
 
 Modes (:data:`COMPILED_VARIABLE`, the environment variable ``MM_DRAKE_COMPILED``, or
 :func:`UseCompiledCode`): ``"auto"`` (the default: compile where a C compiler and Python's
@@ -61,6 +62,7 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
+from mm_drake.codegen.counts import CountGeneration
 from mm_drake.codegen.source import LiveValues
 from mm_drake.codegen.tracer import Param, Tape, Var
 
@@ -71,6 +73,7 @@ __all__ = [
     "CompiledCodeStatus",
     "Compiled",
     "EmitC",
+    "RebindCompiled",
     "UseCompiledCode",
 ]
 
@@ -202,6 +205,7 @@ def _Build(name: str, c_source: str) -> object:
     with _lock:
         module = _modules.get(digest)
         if module is not None:
+            CountGeneration("c_shared")
             return module
         module_name = f"_mm_drake_{name}_{digest}"
         folder = _CacheDir()
@@ -209,6 +213,7 @@ def _Build(name: str, c_source: str) -> object:
         if path.is_file():
             try:
                 module = _Load(module_name, path)
+                CountGeneration("c_loads")
                 with contextlib.suppress(OSError):
                     os.utime(path)  # recently used (the cache prunes the oldest)
             except ImportError:  # a damaged file: build it again
@@ -217,6 +222,7 @@ def _Build(name: str, c_source: str) -> object:
         if module is None:
             module = _Load(module_name, _Compile(command, include, module_name, c_source,
                                                  folder, path))
+            CountGeneration("c_builds")
         _modules[digest] = module
         return module
 
@@ -300,15 +306,36 @@ def Compiled(tape: Tape, outputs: Any, python: Callable[..., Any]) -> Callable[.
             else:
                 _LOG.info("generated code runs as Python: %s", err)
         return None
-    fn = module.make(python, tuple(tape.bindings[b] for b in bindings))
-    fn.__name__ = fn.__qualname__ = tape.name
+    fn = _Make(module, python, bindings, tape.bindings)
+    fn.c_source = c_source.replace("@MODULE@", module.__name__)
+    return fn
+
+
+def _Make(module, python, names, bindings):
+    """The compiled function of ``module`` falling back to ``python``, its calls and bound
+    vectors those of ``bindings`` (name -> object) in the order of ``names``."""
+    fn = module.make(python, tuple(bindings[b] for b in names))
+    fn.__name__ = fn.__qualname__ = python.__name__
     fn.__doc__ = python.__doc__
     fn.__wrapped__ = python
     fn.python = python
     fn.source = python.source
     fn.filename = python.filename
-    fn.c_source = c_source.replace("@MODULE@", module.__name__)
+    fn.code_key = python.code_key
+    fn.bound_vectors = python.bound_vectors
+    fn.rebind = (module, tuple(names), dict(bindings))
     return fn
+
+
+def RebindCompiled(fn: Callable[..., Any], python: Callable[..., Any],
+                   vectors: dict[str, tuple]) -> Callable[..., Any]:
+    """The compiled function ``fn`` with the bound vectors ``vectors`` (name -> tuple of
+    floats) instead, falling back to ``python`` (the generated Python function rebound to the
+    same vectors): the same module, other bindings."""
+    module, names, bindings = fn.rebind
+    new = _Make(module, python, names, {**bindings, **vectors})
+    new.c_source = fn.c_source
+    return new
 
 
 # ---- the C emitter -----------------------------------------------------------------------------
@@ -333,18 +360,25 @@ def EmitC(tape: Tape, outputs: Any) -> tuple[str, list[str]]:
     live, _ = LiveValues(tape, outputs)
     names: dict[int, str] = {}
     params = {name: k for k, (name, _) in enumerate(tape.params)}
+    vectors = {name: j for j, (name, _) in enumerate(tape.vectors)}
     for index, op in enumerate(ops):
-        if op.code == "in":
+        if op.code == "in" and op.args[0] in vectors:
+            names[index] = f"bv_{vectors[op.args[0]]}_{op.args[1]}"
+        elif op.code == "in":
             names[index] = f"in_{params[op.args[0]]}_{op.args[1]}"
         else:
             names[index] = f"t{index}"
     used_inputs = {(params[op.args[0]], op.args[1]): names[index]
-                   for index, op in enumerate(ops) if op.code == "in" and live[index]}
+                   for index, op in enumerate(ops)
+                   if op.code == "in" and live[index] and op.args[0] in params}
+    used_vectors = {(vectors[op.args[0]], op.args[1]): names[index]
+                    for index, op in enumerate(ops)
+                    if op.code == "in" and live[index] and op.args[0] in vectors}
 
     def Operand(a) -> str:
         return _CConst(a[1]) if isinstance(a, tuple) else names[a]
 
-    bindings: list[str] = []
+    bindings: list[str] = [name for name, _ in tape.vectors]  # the bound vectors first
     body: list[str] = []
     emit = body.append
     emit(f"    if (kwnames != NULL || nargs != {len(tape.params)}) goto fallback;")
@@ -357,6 +391,14 @@ def EmitC(tape: Tape, outputs: Any) -> tuple[str, list[str]]:
             for i in range(size):
                 if (k, i) in used_inputs:
                     _EmitFloat(emit, used_inputs[k, i], f"it_{k}[{i}]", "goto fallback;")
+    for j, (name, size) in enumerate(tape.vectors):
+        if size:
+            emit(f"    PyObject **const bv_{j} = mm_items(PyTuple_GET_ITEM(bindings, {j}), "
+                 f"{size});  /* {name} */")
+            emit(f"    if (bv_{j} == NULL) goto fallback;")
+            for i in range(size):
+                if (j, i) in used_vectors:
+                    _EmitFloat(emit, used_vectors[j, i], f"bv_{j}[{i}]", "goto fallback;")
     for index, op in enumerate(ops):
         if not live[index] or op.code in ("in", "item"):
             continue

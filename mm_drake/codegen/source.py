@@ -18,6 +18,7 @@ import hashlib
 import linecache
 import math
 import os
+import types
 from collections.abc import Callable
 from pathlib import Path
 from types import SimpleNamespace
@@ -25,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from mm_drake.codegen.counts import CountGeneration
 from mm_drake.codegen.tracer import Param, Tape, Var
 
 __all__ = [
@@ -33,6 +35,8 @@ __all__ = [
     "Emit",
     "GeneratedSources",
     "LiveValues",
+    "RebindPython",
+    "SourceKey",
     "WriteGeneratedSources",
 ]
 
@@ -153,7 +157,7 @@ def Emit(tape: Tape, outputs: Any, doc: str = "", vectorized: bool = False) -> s
     lines = [f"def {tape.name}({', '.join(name for name, _ in tape.params)}):"]
     if doc:
         lines.append(f"    {doc.strip()!r}")
-    for name, size in tape.params:
+    for name, size in [*tape.params, *tape.vectors]:  # arguments, then bound vectors
         if size:
             unpack = ", ".join(f"{name}_{i}" for i in range(size))
             lines.append(f"    {unpack}, = {name}")
@@ -234,16 +238,25 @@ def Emit(tape: Tape, outputs: Any, doc: str = "", vectorized: bool = False) -> s
     return "\n".join(lines) + "\n"
 
 
+def SourceKey(source: str) -> str:
+    """The identity of generated code: the SHA-256 of its Python source (hex). The source is
+    written from the traced instructions alone, so two functions with the same key compute the
+    same thing (their bindings, the objects their calls call, are attached per function)."""
+    return hashlib.sha256(source.encode()).hexdigest()
+
+
 def Compile(tape: Tape, outputs: Any, doc: str = "",
             vectorized: bool = False) -> Callable[..., Any]:
     """The function of :func:`Emit`'s source, compiled and registered (see the module
     docstring). The function's ``source`` and ``filename`` attributes hold its text and the
-    name it is registered under."""
+    name it is registered under, ``code_key`` its :func:`SourceKey`. A source already compiled
+    in this process is not compiled again (its code object is shared)."""
     source = Emit(tape, outputs, doc, vectorized)
     digest = hashlib.sha1(source.encode()).hexdigest()[:12]
     filename = f"<mm_drake-generated {tape.name} {digest}>"
     entry = _REGISTRY.get(filename)
     if entry is None:
+        CountGeneration("sources")
         compile_name = filename
         folder = os.environ.get(GENERATED_DIR_VARIABLE, "").strip()
         if folder:
@@ -264,7 +277,19 @@ def Compile(tape: Tape, outputs: Any, doc: str = "",
     fn = scope[tape.name]
     fn.source = source
     fn.filename = entry[1].co_filename
+    fn.code_key = SourceKey(source)
+    fn.bound_vectors = dict(tape.vectors)
     return fn
+
+
+def RebindPython(fn: Callable[..., Any], vectors: dict[str, tuple]) -> Callable[..., Any]:
+    """The generated Python function ``fn`` with its bound vectors ``vectors`` (name -> tuple
+    of floats) instead: the same code object, other globals."""
+    new = types.FunctionType(fn.__code__, {**fn.__globals__, **vectors}, fn.__name__)
+    new.__doc__ = fn.__doc__
+    for name in ("source", "filename", "code_key", "bound_vectors"):
+        setattr(new, name, getattr(fn, name))
+    return new
 
 
 def GeneratedSources() -> dict[str, str]:

@@ -64,6 +64,7 @@ class Tape:
     ops: list = field(default_factory=list)
     params: list = field(default_factory=list)  # (name, size or None for a Param)
     bindings: dict = field(default_factory=dict)  # global name -> object
+    vectors: list = field(default_factory=list)  # (name, size): bound vectors (BoundVector)
     _memo: dict = field(default_factory=dict)
 
     # ---- inputs ------------------------------------------------------------------------
@@ -72,6 +73,16 @@ class Tape:
         _CheckName(name)
         self.params.append((name, int(size)))
         return [self._Add("in", (name, i)) for i in range(int(size))]
+
+    def BoundVector(self, name: str, values: Sequence[float]) -> list:
+        """Vars for a vector ``name`` the generated function is bound to: a global of its code
+        (bound to ``values``), not an argument, and never folded into the code, so the same
+        code serves other values (:func:`mm_drake.codegen.Rebind`): run-time numbers such as
+        a control law's gains."""
+        values = tuple(float(v) for v in values)
+        self.Bind(name, values)
+        self.vectors.append((name, len(values)))
+        return [self._Add("in", (name, i)) for i in range(len(values))]
 
     def Opaque(self, name: str) -> Param:
         """An opaque argument ``name`` (passed through to :meth:`Call`s unchanged)."""

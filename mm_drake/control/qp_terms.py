@@ -29,7 +29,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING
 
-from mm_drake.codegen import Cached, Trace
+from mm_drake.codegen import Generated
 from mm_drake.control.control_model import LawAcceleration
 from mm_drake.control.task_space import SingularTaskJacobianError, TaskSpaceLaw
 from mm_drake.dynamics.reduced import (
@@ -168,6 +168,11 @@ class QpLayout:
         return (self.m, self.n, self.p, self.k, self.effort_index, self.compensated,
                 self.speed_index, self.joint_index, self.friction, self.distances)
 
+    @property
+    def code_structure(self) -> tuple:
+        """What the generated QP data is keyed by (``mm_drake.codegen.CodeStructure``)."""
+        return self.Key()
+
     def Params(self, *, posture_weight: float, task_weight: Sequence[float],
                effort: Sequence[float], speed: Sequence[float], speed_horizon: float, k1: float,
                k2: float, lower: Sequence[float], upper: Sequence[float]) -> list[float]:
@@ -244,25 +249,23 @@ def QpProblemFunction(law: TaskSpaceLaw, dynamics: ReducedDynamics,
                       layout: QpLayout) -> Callable[..., tuple]:
     """The float function generated from :func:`QpProblem`: ``f(workspace, q, eta, r_d,
     rdot_d, rddot_d, params)`` returning the flat tuple of ``layout.fields`` (inputs not
-    checked). Cached per model, law, dynamics and layout (not per parameter values)."""
+    checked); its bound vector ``law_params`` the law's parameters. The code is generated once
+    per model, law structure, dynamics and layout (not per parameter values: neither the QP's
+    nor the law's; ``mm_drake.codegen.Generated``)."""
     model = dynamics.model
     n, m, p = model.num_positions(), model.num_actuators(), model.num_task_coordinates()
 
-    def Build():
-        def Implementation(tape, ws, q, eta, r_d, rdot_d, rddot_d, params):
-            return QpProblem(law, dynamics, layout, ws, q, eta, r_d, rdot_d, rddot_d, params,
-                             TRACE)
+    def Implementation(tape, ws, q, eta, r_d, rdot_d, rddot_d, params, traced_law):
+        return QpProblem(traced_law, dynamics, layout, ws, q, eta, r_d, rdot_d, rddot_d, params,
+                         TRACE)
 
-        errors = {cls.__name__: cls for cls in (NotPositiveDefiniteError,
-                                                SingularInputMatrixError,
-                                                SingularTaskJacobianError)}
-        return Trace("qp_problem", Implementation,
-                     {"ws": None, "q": n, "eta": m, "r_d": p, "rdot_d": p, "rddot_d": p,
-                      "params": layout.num_params},
-                     bindings=errors,
-                     doc=f"the QP's data {[name for name, _ in layout.fields]} for "
-                         f"{model.name}, generated from control.qp_terms.QpProblem")
-
-    key = ("qp_problem", law.Key(), dynamics.E.key,
-           dynamics.multibody_dynamics.generated_code_key, layout.Key())
-    return Cached(model, key, Build)
+    errors = {cls.__name__: cls for cls in (NotPositiveDefiniteError,
+                                            SingularInputMatrixError,
+                                            SingularTaskJacobianError)}
+    return Generated(
+        model, "qp_problem", Implementation,
+        {"ws": None, "q": n, "eta": m, "r_d": p, "rdot_d": p, "rddot_d": p,
+         "params": layout.num_params},
+        given=(dynamics, layout), parametrized={"law_params": law}, bindings=errors,
+        doc=f"the QP's data {[name for name, _ in layout.fields]} for {model.name}, generated "
+            "from control.qp_terms.QpProblem")

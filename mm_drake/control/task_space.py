@@ -93,12 +93,23 @@ One implementation. :meth:`TaskSpaceLaw.Acceleration` is the law on scalars of a
 controller system runs it on AutoDiffXd (for ``Linearize``) and, for floats, runs the function
 generated from it together with eq. 9 (``mm_drake.systems.controller``).
 
+Structure and parameters. What shapes that generated code is the law's
+:attr:`~TaskSpaceLaw.structure` (a :class:`LawStructure`: the null-space mode, which terms are
+present, the zero pattern of the gains, which joints have limit bands, whether B⁺ is weighted);
+its numbers — K_p, K_d, w_0, λ_max, k_null, k_w, k_m, k_l, the bands' edges, the inverse
+weights — are its :attr:`~TaskSpaceLaw.parameters`, an argument of the generated function at
+run time, so one function serves every gain set (``mm_drake.codegen.Generated``). The law's
+implementation reads its numbers only from them: the law :meth:`~TaskSpaceLaw.WithParameters`
+gives (traced) holds nothing else.
+
 Units: SI (m, rad, s).
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass, field
+from types import SimpleNamespace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -132,6 +143,8 @@ __all__ = [
     "DEFAULT_MAX_DAMPING",
     "DEFAULT_NULL_SPACE",
     "DEFAULT_NULL_SPACE_DAMPING",
+    "DampingSquared",
+    "LawStructure",
     "NULL_SPACE_MODES",
     "SingularTaskJacobianError",
     "SingularityDamping",
@@ -189,8 +202,7 @@ class SingularityDamping:
         """λ² for a manipulability w (any scalar kind)."""
         if not self.enabled:
             return 0.0
-        u = 1.0 - w / self.threshold
-        return Select(w < self.threshold, self.max_damping**2 * u * u, 0.0)
+        return DampingSquared(w, self.threshold, self.max_damping)
 
     def __repr__(self):
         return f"SingularityDamping(threshold={self.threshold!r}, max_damping={self.max_damping!r})"
@@ -200,6 +212,93 @@ class SingularityDamping:
                 and self.max_damping == other.max_damping)
 
     __hash__ = None
+
+
+def DampingSquared(w: Scalar, threshold: Scalar, max_damping: Scalar) -> Scalar:
+    """``λ² = λ_max² (1 − w/w_0)²`` where ``w < w_0``, else 0 (w_0 > 0; scalars of any kind,
+    the gains too: the law's generated code takes them at run time)."""
+    u = 1.0 - w / threshold
+    return Select(w < threshold, max_damping * max_damping * u * u, 0.0)
+
+
+@dataclass(frozen=True)
+class LawStructure:
+    """What shapes a :class:`TaskSpaceLaw`'s generated code (its numbers are its parameters):
+    two laws with equal structures share one generated function.
+
+    Attributes:
+        model: the model the law runs on (compared by identity).
+        null_space: the null-space mode.
+        angular: per task coordinate, whether it is an angle (its error wrapped).
+        kp_pattern, kd_pattern: per entry of K_p and K_d (rows), whether it is not zero.
+        damped: whether B⁺ is damped near singularities (w_0 > 0 and λ_max > 0).
+        null_space_damped: whether ``−k_null η`` is part of a_null (k_null > 0).
+        manipulability_gradient: whether ``k_w Sᵀ ∇w`` is (``"manipulability"``, k_w > 0).
+        log_manipulability_gradient: whether ``k_m Sᵀ ∇ ½ log det(B Bᵀ + ε² I)`` is
+            (``"joint_limits"``, k_m > 0).
+        limit_bands: the coordinates of q with a joint-limit band (``"joint_limits"``).
+        limit_push: whether the bands push (k_l > 0 and some band).
+        weighted: whether B⁺ is the weighted right inverse.
+    """
+
+    model: MobileManipulatorModel = field(repr=False)
+    null_space: str
+    angular: tuple
+    kp_pattern: tuple
+    kd_pattern: tuple
+    damped: bool
+    null_space_damped: bool
+    manipulability_gradient: bool
+    log_manipulability_gradient: bool
+    limit_bands: tuple
+    limit_push: bool
+    weighted: bool
+
+    def __eq__(self, other):
+        return (isinstance(other, LawStructure) and self.model is other.model
+                and self._Fields() == other._Fields())
+
+    def __hash__(self):
+        return hash((id(self.model), self._Fields()))
+
+    def _Fields(self):
+        return (self.null_space, self.angular, self.kp_pattern, self.kd_pattern, self.damped,
+                self.null_space_damped, self.manipulability_gradient,
+                self.log_manipulability_gradient, self.limit_bands, self.limit_push,
+                self.weighted)
+
+    def NumParameters(self) -> int:
+        """The length of a law's :attr:`~TaskSpaceLaw.parameters` of this structure."""
+        nonzero = sum(sum(row) for row in self.kp_pattern) + sum(
+            sum(row) for row in self.kd_pattern)
+        weights = self.model.num_actuators() if self.weighted else 0
+        return nonzero + len(_SCALAR_PARAMETERS) + 2 * len(self.limit_bands) + weights
+
+
+# The law's scalar parameters, in the order of TaskSpaceLaw.parameters (after K_p and K_d).
+_SCALAR_PARAMETERS = ("damping_threshold", "max_damping", "null_space_damping",
+                      "manipulability_gain", "log_manipulability_gain", "limit_gain")
+
+
+def _UnpackParameters(structure, values):
+    """The law's numbers (floats or traced scalars) from its parameter vector: K_p and K_d as
+    p × p rows (0.0 where the pattern is zero), the scalars, the bands (i, low, high), the
+    inverse weights (None unless weighted)."""
+    values = list(values)
+    if len(values) != structure.NumParameters():
+        raise ValueError(f"a task-space law of this structure has {structure.NumParameters()} "
+                         f"parameters; got {len(values)}")
+    it = iter(values)
+    kp = [[next(it) if nz else 0.0 for nz in row] for row in structure.kp_pattern]
+    kd = [[next(it) if nz else 0.0 for nz in row] for row in structure.kd_pattern]
+    out = SimpleNamespace(kp=kp, kd=kd, **{name: next(it) for name in _SCALAR_PARAMETERS})
+    out.bands = []
+    for i in structure.limit_bands:
+        low = next(it)
+        out.bands.append((i, low, next(it)))
+    out.inverse_weights = ([next(it) for _ in range(structure.model.num_actuators())]
+                           if structure.weighted else None)
+    return out
 
 
 class TaskSpaceLaw:
@@ -257,29 +356,26 @@ class TaskSpaceLaw:
         self.manipulability_gain = NonNegative("manipulability_gain k_w", manipulability_gain,
                                                "1/s^2")
         self.damping = damping
-        self._use_gradient = null_space == "manipulability" and self.manipulability_gain > 0.0
         self.limit_gain = NonNegative("limit_gain k_l", limit_gain, "1/s^2")
         self.log_manipulability_gain = NonNegative("log_manipulability_gain k_m",
                                                    log_manipulability_gain, "1/s^2")
-        self._use_log_gradient = (null_space == "joint_limits"
-                                  and self.log_manipulability_gain > 0.0)
         margin = NonNegative("limit_margin β", limit_margin, "of the joint's range")
         if not 0.0 < margin < 0.5:
             raise ValueError(f"limit_margin β must be in (0, 0.5) (a fraction of each joint's "
                              f"range); got {limit_margin!r}")
         self.limit_margin = margin
         self.position_limits = None
-        self._bands = ()
+        bands = ()
         if null_space == "joint_limits":
             self.position_limits = _PositionLimits(model, position_limits)
-            self._bands = _LimitBands(*self.position_limits, margin)
-            if not self._bands:
+            bands = _LimitBands(*self.position_limits, margin)
+            if not bands:
                 raise ValueError(
                     "null_space='joint_limits' needs a coordinate of q with two finite limits; "
                     f"position_limits give none for q = {list(model.position_names())} (the "
                     "robot's joints have no limits: use null_space='manipulability')")
         self.actuator_weights = None
-        self._inverse_weights = None
+        inverse_weights = None
         if actuator_weights is not None:
             m = model.num_actuators()
             try:
@@ -293,23 +389,75 @@ class TaskSpaceLaw:
                     f"{list(model.actuator_velocity_names())}; got {actuator_weights!r}")
             if not np.all(weights == 1.0):
                 self.actuator_weights = tuple(weights.tolist())
-                self._inverse_weights = (1.0 / weights).tolist()
-        self._angular = tuple(bool(a) for a in model.task.angular)
-        self._kp = self.Kp.tolist()
-        self._kd = self.Kd.tolist()
+                inverse_weights = (1.0 / weights).tolist()
+        self.structure = LawStructure(
+            model=model, null_space=null_space,
+            angular=tuple(bool(a) for a in model.task.angular),
+            kp_pattern=tuple(tuple(bool(x != 0.0) for x in row) for row in self.Kp.tolist()),
+            kd_pattern=tuple(tuple(bool(x != 0.0) for x in row) for row in self.Kd.tolist()),
+            damped=damping.enabled, null_space_damped=self.null_space_damping > 0.0,
+            manipulability_gradient=(null_space == "manipulability"
+                                     and self.manipulability_gain > 0.0),
+            log_manipulability_gradient=(null_space == "joint_limits"
+                                         and self.log_manipulability_gain > 0.0),
+            limit_bands=tuple(i for i, _, _ in bands),
+            limit_push=bool(bands) and self.limit_gain > 0.0,
+            weighted=inverse_weights is not None)
+        numbers = [x for row in self.Kp.tolist() for x in row if x != 0.0]
+        numbers += [x for row in self.Kd.tolist() for x in row if x != 0.0]
+        numbers += [damping.threshold, damping.max_damping, self.null_space_damping,
+                    self.manipulability_gain, self.log_manipulability_gain, self.limit_gain]
+        numbers += [x for _, low, high in bands for x in (low, high)]
+        numbers += inverse_weights or []
+        self.parameters = tuple(float(x) for x in numbers)
+        self._values = _UnpackParameters(self.structure, self.parameters)
+
+    @classmethod
+    def _Traced(cls, structure, values):
+        """A law holding only ``structure`` and the numbers ``values`` (see
+        :meth:`WithParameters`)."""
+        law = cls.__new__(cls)
+        law.model = structure.model
+        law.structure = structure
+        law._values = _UnpackParameters(structure, values)
+        return law
+
+    @property
+    def code_structure(self) -> LawStructure:
+        """What generated code of this law is keyed by: its :attr:`structure`."""
+        return self.structure
+
+    def WithParameters(self, values: Sequence[Scalar]) -> TaskSpaceLaw:
+        """The law of this structure with the numbers ``values`` (its :attr:`parameters`'
+        layout; floats or traced scalars, as the generated function takes them at run time).
+        It holds only its model, structure and numbers: its methods of eqs. 10-11 work, its
+        options and gains as attributes (``Kp``, ``damping``, ...) are not there."""
+        return TaskSpaceLaw._Traced(self.structure, values)
+
+    def ParameterNames(self) -> list[str]:
+        """The names of :attr:`parameters`' entries, in order."""
+        s = self.structure
+        names = [f"Kp[{i},{j}]" for i, row in enumerate(s.kp_pattern)
+                 for j, nz in enumerate(row) if nz]
+        names += [f"Kd[{i},{j}]" for i, row in enumerate(s.kd_pattern)
+                  for j, nz in enumerate(row) if nz]
+        names += list(_SCALAR_PARAMETERS)
+        q_names = self.model.position_names()
+        names += [f"{edge}[{q_names[i]}]" for i in s.limit_bands
+                  for edge in ("band_low", "band_high")]
+        if s.weighted:
+            names += [f"inverse_weight[{a}]" for a in self.model.actuator_velocity_names()]
+        return names
 
     @property
     def angular(self) -> tuple:
         """For each task coordinate, whether it is an angle (its error is wrapped)."""
-        return self._angular
+        return self.structure.angular
 
     def Key(self) -> tuple:
-        """Everything the generated code of this law depends on (gains, options), hashable."""
-        d = self.damping
-        return (self.Kp.tobytes(), self.Kd.tobytes(), self.null_space, self.null_space_damping,
-                self.manipulability_gain, d.threshold, d.max_damping, self._angular,
-                self.limit_gain, self._bands, self.log_manipulability_gain,
-                self.actuator_weights)
+        """The law's identity, hashable: its structure and its parameters (generated code is
+        keyed by the structure alone: :attr:`code_structure`)."""
+        return (self.structure, self.parameters)
 
     def Options(self) -> dict:
         """The keyword arguments that rebuild this law (for copies)."""
@@ -362,41 +510,43 @@ class TaskSpaceLaw:
         m, p = model.num_actuators(), model.num_task_coordinates()
         e, ed, w, (r, B, bde, G, det), (h, to_velocity) = self._Terms(q, eta, r_d, rdot_d,
                                                                        rddot_d, kind)
-        v = [h[i] + Dot(self._kd[i], ed) + Dot(self._kp[i], e) for i in range(p)]
+        s, values = self.structure, self._values
+        v = [h[i] + Dot(values.kd[i], ed) + Dot(values.kp[i], e) for i in range(p)]
         if to_velocity is not None:
             v = to_velocity(v)
-        lam2 = self.damping(w)
+        lam2 = (DampingSquared(w, values.damping_threshold, values.max_damping) if s.damped
+                else 0.0)
         a_null = None
-        if self.null_space_damping > 0.0:
-            a_null = [-self.null_space_damping * x for x in eta]
-        if self._use_gradient:
+        if s.null_space_damped:
+            a_null = [-values.null_space_damping * x for x in eta]
+        if s.manipulability_gradient:
             grad = self._ManipulabilityGradient(q, B, G, det, kind)
-            kw = self.manipulability_gain
+            kw = values.manipulability_gain
             a_null = [kw * g for g in grad] if a_null is None else [
                 a_null[j] + kw * grad[j] for j in range(m)]
-        if self._use_log_gradient:
+        if s.log_manipulability_gradient:
             grad = self._LogManipulabilityGradient(q, B, G, kind)
-            km = self.log_manipulability_gain
+            km = values.log_manipulability_gain
             a_null = [km * g for g in grad] if a_null is None else [
                 a_null[j] + km * grad[j] for j in range(m)]
-        if self._bands and self.limit_gain > 0.0:
+        if s.limit_push:
             push = self._LimitGradient(q, kind)
-            kl = self.limit_gain
+            kl = values.limit_gain
             a_null = [-kl * g for g in push] if a_null is None else [
                 a_null[j] - kl * push[j] for j in range(m)]
         # a = a_null + B⁺ (v − B a_null), B⁺ = Bᵀ (G + λ² I)⁻¹: the same as
         # B⁺ v + (I − B⁺ B) a_null without forming the projector.
         if a_null is not None:
             v = [v[i] - Dot(B[i], a_null) for i in range(p)]
-        if not self.damping.enabled:
+        if not s.damped:
             mean = sum((G[i][i] for i in range(p)), 0.0) * (1.0 / p)
             Require(det > _SINGULAR_RTOL * mean**p, SingularTaskJacobianError,
                     "B(q) B(q)ᵀ is singular and the singularity damping is off (w_0 = 0 or "
                     "λ_max = 0); use a SingularityDamping with threshold > 0: det(B Bᵀ) =", det)
-        if self._inverse_weights is None:
+        if values.inverse_weights is None:
             BW, GW = B, G
         else:  # the weighted right inverse W⁻¹ Bᵀ (B W⁻¹ Bᵀ + λ² I)⁻¹
-            inv = self._inverse_weights
+            inv = values.inverse_weights
             BW = [[x * c for x, c in zip(row, inv)] for row in B]
             GW = [[Dot(BW[i], B[j]) for j in range(p)] for i in range(p)]
         Gd = [[GW[i][j] + lam2 if i == j else GW[i][j] for j in range(p)] for i in range(p)]
@@ -453,7 +603,7 @@ class TaskSpaceLaw:
         model = self.model
         S = model.SRows(q, kind)
         grad = [0.0] * model.num_actuators()
-        for i, low, high in self._bands:
+        for i, low, high in self._values.bands:
             x = q[i]
             depth = Select(x > high, x - high, 0.0) + Select(x < low, x - low, 0.0)
             for j, s_ij in enumerate(S[i]):

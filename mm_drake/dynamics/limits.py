@@ -61,6 +61,12 @@ class ActuatorLimits:
         """Hashable: what generated code depends on."""
         return (self.names, self.effort, self.velocity)
 
+    @property
+    def code_structure(self) -> tuple:
+        """What generated code is keyed by (``mm_drake.codegen.CodeStructure``): the limits
+        are constants of the code."""
+        return self.Key()
+
     def WithScale(self, effort: float = 1.0, velocity: float = 1.0) -> ActuatorLimits:
         """These limits with every effort limit times ``effort`` and every velocity limit times
         ``velocity`` (e.g. a weaker motor)."""

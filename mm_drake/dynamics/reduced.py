@@ -469,6 +469,13 @@ class ReducedDynamics:
                 )
 
     # ---- generated float functions (the hot paths) -------------------------------------------
+    @property
+    def code_structure(self) -> tuple:
+        """What code generated on these dynamics is keyed by beyond the model
+        (``mm_drake.codegen.CodeStructure``): E and ``MultibodyDynamics.generated_code_key``
+        (not the plant instance or its masses: those come with the workspace)."""
+        return (self._E.key, self._dynamics.generated_code_key)
+
     def _Generated(self, name):
         """The float function generated from the equation ``name`` for this model and E
         (shared by every ReducedDynamics of the model: it takes the workspace)."""
@@ -476,7 +483,7 @@ class ReducedDynamics:
             raise ValueError(f"generated functions are for float dynamics; these are {self._kind}")
         # The generated code depends on the model, E and the q order of the plant (not on the
         # plant instance or its masses: those come with the workspace).
-        key = ("dynamics", name, self._E.key, self._dynamics.generated_code_key)
+        key = ("dynamics", name, self.code_structure)
         return Cached(self._model, key, lambda: _Generate(name, self._model, self._dynamics,
                                                           self._E))
 

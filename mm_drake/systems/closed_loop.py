@@ -217,8 +217,9 @@ def _GenerateSignals(law, controller_dynamics, plant_dynamics, limits=None):
     """The float function of every logged signal at one sample, traced from the controller's
     and the plant's own implementations (TaskSpaceControl, ConstraintForce, the model's r, ṙ):
     ``f(ws_controller, ws_plant, q, eta, r_d, rdot_d, rddot_d) -> (τ, r̃, r̃̇, w, λ, r, ṙ,
-    s)``, s the actuator-limit scale."""
-    from mm_drake.codegen import Cached, Trace
+    s)``, s the actuator-limit scale; the law's parameters are its bound vector
+    ``law_params`` (``mm_drake.codegen.Generated``: one code per structure, every gain set)."""
+    from mm_drake.codegen import Generated
     from mm_drake.dynamics.reduced import ConstraintForce
     from mm_drake.kinematics.algebra import Dot
     from mm_drake.kinematics.scalar import TRACE
@@ -227,26 +228,21 @@ def _GenerateSignals(law, controller_dynamics, plant_dynamics, limits=None):
     model = plant_dynamics.model  # (the law may run on a ControlModel of it)
     n, m, p = model.num_positions(), model.num_actuators(), model.num_task_coordinates()
 
-    def Build():
-        def Implementation(tape, ws_c, ws_p, q, eta, r_d, rdot_d, rddot_d):
-            tau, e, ed, w, _, _, scale = TaskSpaceControl(law, controller_dynamics, ws_c, q, eta,
-                                                          r_d, rdot_d, rddot_d, TRACE, limits)
-            lam = ConstraintForce(model, plant_dynamics.multibody_dynamics, plant_dynamics.E,
-                                  ws_p, q, eta, tau, TRACE)
-            r, B, _ = model.TaskTerms(q, eta, TRACE)
-            return [tau, e, ed, w, lam, r, [Dot(row, eta) for row in B], scale]
+    def Implementation(tape, ws_c, ws_p, q, eta, r_d, rdot_d, rddot_d, traced_law):
+        tau, e, ed, w, _, _, scale = TaskSpaceControl(traced_law, controller_dynamics, ws_c, q,
+                                                      eta, r_d, rdot_d, rddot_d, TRACE, limits)
+        lam = ConstraintForce(model, plant_dynamics.multibody_dynamics, plant_dynamics.E,
+                              ws_p, q, eta, tau, TRACE)
+        r, B, _ = model.TaskTerms(q, eta, TRACE)
+        return [tau, e, ed, w, lam, r, [Dot(row, eta) for row in B], scale]
 
-        return Trace("closed_loop_signals", Implementation,
+    return Generated(model, "closed_loop_signals", Implementation,
                      {"ws_c": None, "ws_p": None, "q": n, "eta": m, "r_d": p, "rdot_d": p,
                       "rddot_d": p},
+                     given=(controller_dynamics, plant_dynamics, limits),
+                     parametrized={"law_params": law},
                      doc=f"the logged signals of {model.name}'s closed loop, generated from "
                          "TaskSpaceControl, ConstraintForce and the model's task terms")
-
-    key = ("signals", law.Key(), controller_dynamics.E.key, plant_dynamics.E.key,
-           controller_dynamics.multibody_dynamics.position_order,
-           plant_dynamics.multibody_dynamics.generated_code_key,
-           None if limits is None else limits.Key())
-    return Cached(model, key, Build)
 
 
 def BuildClosedLoop(robot: Robot, trajectory: Trajectory, Kp: npt.ArrayLike, Kd: npt.ArrayLike, *,

@@ -25,7 +25,7 @@ from pydrake.autodiffutils import AutoDiffXd
 from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from mm_drake.codegen import Cached, Trace
+from mm_drake.codegen import Generated
 from mm_drake.control.control_model import (
     ControlModel,
     LawAcceleration,
@@ -66,6 +66,7 @@ if TYPE_CHECKING:
     from mm_drake.kinematics.scalar import Scalar, ScalarKind
 
 __all__ = [
+    "CONTROL_ERRORS",
     "CheckActuatorLimits",
     "ControlModel",
     "LAW_OPTIONS",
@@ -184,31 +185,32 @@ def CheckActuatorLimits(robot: Robot, actuator_limits: ActuatorLimits | bool | N
     return actuator_limits
 
 
+#: The errors the generated control functions raise (the generic code's, by name).
+CONTROL_ERRORS = {cls.__name__: cls for cls in (NotPositiveDefiniteError,
+                                                SingularInputMatrixError,
+                                                SingularTaskJacobianError)}
+
+
 def TaskSpaceControlFunction(law: TaskSpaceLaw, dynamics: ReducedDynamics,
                              limits: ActuatorLimits | None = None) -> Callable[..., tuple]:
     """The float function generated from :func:`TaskSpaceControl` for ``law``, ``dynamics``
-    and ``limits``: ``f(workspace, q, eta, r_d, rdot_d, rddot_d) -> (τ, r̃, r̃̇, w, λ², a, s)``
-    (cached per model)."""
+    and ``limits``: ``f(workspace, q, eta, r_d, rdot_d, rddot_d) -> (τ, r̃, r̃̇, w, λ², a, s)``,
+    its bound vector ``law_params`` the law's ``parameters``: the code is generated (and
+    compiled) once per model and law structure and serves every gain set
+    (``mm_drake.codegen.Generated``)."""
     model = law.model
     n, m, p = model.num_positions(), model.num_actuators(), model.num_task_coordinates()
 
-    def Build():
-        def Implementation(tape, ws, q, eta, r_d, rdot_d, rddot_d):
-            return list(TaskSpaceControl(law, dynamics, ws, q, eta, r_d, rdot_d, rddot_d, TRACE,
-                                         limits))
+    def Implementation(tape, ws, q, eta, r_d, rdot_d, rddot_d, traced_law):
+        return list(TaskSpaceControl(traced_law, dynamics, ws, q, eta, r_d, rdot_d, rddot_d,
+                                     TRACE, limits))
 
-        errors = {cls.__name__: cls for cls in (NotPositiveDefiniteError,
-                                                SingularInputMatrixError,
-                                                SingularTaskJacobianError)}
-        return Trace("task_space_control", Implementation,
-                     {"ws": None, "q": n, "eta": m, "r_d": p, "rdot_d": p, "rddot_d": p},
-                     bindings=errors,
-                     doc=f"(tau, r~, r~dot, w, lambda^2, a, s) of eqs. 9-11 for {model.name}, "
-                         "generated from systems.controller.TaskSpaceControl")
-
-    key = ("control", law.Key(), dynamics.E.key, dynamics.multibody_dynamics.generated_code_key,
-           None if limits is None else limits.Key())
-    return Cached(model, key, Build)
+    return Generated(
+        model, "task_space_control", Implementation,
+        {"ws": None, "q": n, "eta": m, "r_d": p, "rdot_d": p, "rddot_d": p},
+        given=(dynamics, limits), parametrized={"law_params": law}, bindings=CONTROL_ERRORS,
+        doc=f"(tau, r~, r~dot, w, lambda^2, a, s) of eqs. 9-11 for {model.name}, generated "
+            "from systems.controller.TaskSpaceControl (law_params: TaskSpaceLaw.parameters)")
 
 
 def TaskErrorsFunction(law: TaskSpaceLaw) -> Callable[..., tuple]:
@@ -217,16 +219,15 @@ def TaskErrorsFunction(law: TaskSpaceLaw) -> Callable[..., tuple]:
     model = law.model
     n, m, p = model.num_positions(), model.num_actuators(), model.num_task_coordinates()
 
-    def Build():
-        def Implementation(tape, q, eta, r_d, rdot_d):
-            e, ed, w, _ = LawErrors(law, q, eta, r_d, rdot_d, TRACE)
-            return [e, ed, w]
+    def Implementation(tape, q, eta, r_d, rdot_d, traced_law):
+        e, ed, w, _ = LawErrors(traced_law, q, eta, r_d, rdot_d, TRACE)
+        return [e, ed, w]
 
-        return Trace("task_space_errors", Implementation,
+    # The errors use none of the law's numbers (bound, unused): traced once per structure.
+    return Generated(model, "task_space_errors", Implementation,
                      {"q": n, "eta": m, "r_d": p, "rdot_d": p},
+                     parametrized={"law_params": law},
                      doc=f"(r~, r~dot, w) for {model.name}, generated from TaskSpaceLaw.Errors")
-
-    return Cached(model, ("control_errors", law.angular), Build)
 
 
 @TemplateSystem.define("TaskSpaceController_", T_list=(float, AutoDiffXd))
@@ -438,7 +439,8 @@ def TaskSpaceController_(T):
             """The float function the "tau" output runs, generated from
             :func:`TaskSpaceControl`: ``f(workspace, q, eta, r_d, rdot_d, rddot_d) -> (τ, r̃,
             r̃̇, w, λ², a, s)`` on sequences of floats (not checked; ``workspace`` from
-            ``controller.dynamics.CreateWorkspace()``)."""
+            ``controller.dynamics.CreateWorkspace()``); the law's gains are its bound vector
+            ``law_params`` (``mm_drake.codegen.Rebind``), not constants of its code."""
             if T is not float:
                 raise ValueError("the generated control function is for the float controller")
             return self._control_fn
