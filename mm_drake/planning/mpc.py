@@ -571,10 +571,12 @@ class RecedingHorizonQp:
         ws = _MpcWorkspace(self.CreateWorkspace)
         ws.dynamics = self.dynamics.CreateWorkspace()
         ws.queries = self._MakeQueries()
-        ws.solver = self._MakeSolver()
+        ws.solver = self.MakeSolver()
         return ws
 
-    def _MakeSolver(self):
+    def MakeSolver(self) -> object:
+        """A new QP solver of the problem's shape (``mm_drake.control.qp_solvers``), with no
+        warm start."""
         return MakeQpSolver(self.options.solver, self.num_variables, self.num_rows,
                             np.zeros(self.num_rows, dtype=bool))
 
@@ -796,35 +798,40 @@ class RecedingHorizonQp:
         bl, bu = solver.bl, solver.bu
         bl[:], bu[:] = -np.inf, np.inf
         row = 0
-        for k in range(1, N + 1):
-            # A speed or a joint that braking as hard as the acceleration limits allow cannot
-            # bring within its limit by knot k gets that braking's value as its bound: the rows
-            # can always hold (a barrier that asks for the most the actuator can give).
-            tk = k * dt
-            j = self._speed_index
-            if j.size:
-                r = slice(row, row + j.size)
-                A[r, :Z] = Hz[k][j]
-                reach = tk * self._a_limit[j]
-                upper = np.maximum(self._speed_bound[j], eta0[j] - reach + _EPS)
-                lower = np.minimum(-self._speed_bound[j], eta0[j] + reach - _EPS)
-                bl[r], bu[r] = lower - H[k][j], upper - H[k][j]
-                row += j.size
-            i = self._joint_index
-            if i.size:
-                r = slice(row, row + i.size)
-                A[r, :Z] = Qz[k][i]
-                upper, lower = self._q_upper[i].copy(), self._q_lower[i].copy()
-                act = self._joint_actuator
-                ok = act >= 0
-                if ok.any():
-                    ja = act[ok]
-                    coast = q0[i[ok]] + tk * eta0[ja]
-                    brake = 0.5 * self._a_limit[ja] * tk * tk
-                    upper[ok] = np.maximum(upper[ok], coast - brake + _EPS)
-                    lower[ok] = np.minimum(lower[ok], coast + brake - _EPS)
-                bl[r], bu[r] = lower - Q[k][i], upper - Q[k][i]
-                row += i.size
+        # A speed or a joint that braking as hard as the acceleration limits allow cannot bring
+        # within its limit by knot k gets that braking's value as its bound: the rows can
+        # always hold (a barrier that asks for the most the actuator can give). All knots at
+        # once: rows (knot 1 speeds, knot 2 speeds, …), then the joints likewise.
+        tk = dt * np.arange(1, N + 1)[:, None]  # N × 1
+        j = self._speed_index
+        if j.size:
+            count = N * j.size
+            r = slice(row, row + count)
+            A[r, :Z] = Hz[1:, j].reshape(count, Z)
+            reach = tk * self._a_limit[j]
+            upper = np.maximum(self._speed_bound[j], eta0[j] - reach + _EPS)
+            lower = np.minimum(-self._speed_bound[j], eta0[j] + reach - _EPS)
+            bl[r] = (lower - H[1:, j]).reshape(count)
+            bu[r] = (upper - H[1:, j]).reshape(count)
+            row += count
+        i = self._joint_index
+        if i.size:
+            count = N * i.size
+            r = slice(row, row + count)
+            A[r, :Z] = Qz[1:, i].reshape(count, Z)
+            upper = np.broadcast_to(self._q_upper[i], (N, i.size)).copy()
+            lower = np.broadcast_to(self._q_lower[i], (N, i.size)).copy()
+            act = self._joint_actuator
+            ok = act >= 0
+            if ok.any():
+                ja = act[ok]
+                coast = q0[i[ok]] + tk * eta0[ja]
+                brake = 0.5 * self._a_limit[ja] * tk * tk
+                upper[:, ok] = np.maximum(upper[:, ok], coast - brake + _EPS)
+                lower[:, ok] = np.minimum(lower[:, ok], coast + brake - _EPS)
+            bl[r] = (lower - Q[1:, i]).reshape(count)
+            bu[r] = (upper - Q[1:, i]).reshape(count)
+            row += count
         for k in range(N):
             j = self._effort_index
             if not j.size:
