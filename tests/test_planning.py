@@ -201,9 +201,10 @@ def test_cartbot_plan_friction(cartbot, cartbot_plan):
     assert max(at_knots) >= 1 - 1e-3
     _, X, U = plan.Sample(9)
     between = [Use(x, t) for x, t in zip(X, U)]
-    # Between knots λ follows the interpolated state; the budget is kept at the knots only:
-    # measured 1.1 % over μ N at 8 knots; 2 % allowed. The plan reports that excess [N].
-    assert max(between) <= 1.02
+    # Between knots λ follows the interpolated state; the budget is kept at the knots and the
+    # collocation points: measured 0.47 % over μ N at 8 knots (1.1 % with the knots alone);
+    # 1 % allowed. The plan reports that excess [N].
+    assert max(between) <= 1.01
     assert max(between) > 1.0 + 1e-4  # the excess exists, and the plan says it
     assert plan.violations["between"]["friction"] > 0.0
 
@@ -227,13 +228,14 @@ def test_cartbot_plan_distances(cartbot, cartbot_plan):
     knots = [Closest(spheres, q) for q in plan.q]
     assert min(knots) >= d_min - KNOT_TOL
     assert min(knots) <= d_min + 1e-3  # the post is in the way: the distance is active
-    _, X, _ = plan.Sample(9)
+    _, X, _ = plan.Sample(plan.options.check_samples)  # where the plan looked too
     between = [Closest(spheres, x[:n]) for x in X]
-    # Kept at the knots and the collocation points: between them the cubic bends by O(h²);
-    # measured 0.53 mm inside d_min at 8 knots; 1 mm allowed.
-    assert min(between) >= d_min - 1e-3
+    # Kept at the knots and at each interval's quarter points and collocation point: between
+    # them the cubic bends; measured 0.097 mm inside d_min at 8 knots (0.53 mm with the knots
+    # and collocation points alone); 0.5 mm allowed.
+    assert min(between) >= d_min - 5e-4
     assert plan.violations["between"]["distances"] == pytest.approx(
-        max(0.0, d_min - min(between)), abs=1e-4)
+        max(0.0, d_min - min(between)), abs=1e-9)
     # The true (hull) shapes are inside the spheres: never closer.
     assert all(Closest(hulls, x[:n]) >= d - 1e-9 for x, d in zip(X, between))
 

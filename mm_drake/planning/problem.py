@@ -182,10 +182,11 @@ class PlanOptions:
         speeds: keep |η_j| within the speed limits (times 1 − speed_margin).
         joint_limits: keep q within the joint limits (joint_limit_margin inside).
         friction: None, or the floor's friction budget (the QP's
-            ``mm_drake.control.qp.FrictionBudget``: the same pyramid), at the knots (reduced
-            dynamics only).
+            ``mm_drake.control.qp.FrictionBudget``: the same pyramid), at the knots and the
+            collocation points (reduced dynamics only).
         distances: keep the scene's (and the chosen self-collision pairs') distances >=
-            minimum_distance at the knots and the collocation points (with a scene).
+            minimum_distance at the knots and at the quarter points and the collocation point
+            of each interval (with a scene).
         minimum_distance: d_min [m].
         influence_distance: pairs farther than this [m] count as far (a constant row).
         self_collision_pairs: (link, link) pairs whose distance is kept too.

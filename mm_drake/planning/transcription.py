@@ -24,12 +24,17 @@ respect to that knot's variables only).
 
 Constraints: the start state (fixed), the goal at the last knot, efforts |τ_j| <= effort_j at
 the knots (τ is linear between knots, so they hold between them too), speeds and joint limits
-at the knots and at the collocation points, the scene's distances d(q) >= d_min at the knots
-and the collocation points (``mm_drake.scene.DistanceQuery``: ∂d/∂q is its Jd, q̇ being the
-derivative of the model's q), the friction budget at the knots (the QP's pyramid, λ from
-``ReducedDynamics.CalcConstraintForce``). Every constraint has a description ``group[k]``
-(``dynamics``, ``efforts``, ``speeds``, ``joint_limits``, ``distances``, ``friction``, ``goal``,
-``start``, ``time``), by which the result's violations are reported.
+at the knots and at the inner Bézier control points of each interval's cubic (which then lies
+within them everywhere), the scene's distances d(q) >= d_min at the knots and at each
+interval's quarter points and collocation point (:data:`INNER_POINTS`;
+``mm_drake.scene.DistanceQuery``: ∂d/∂q is its Jd, q̇ being the derivative of the model's q),
+the friction budget at the knots and the collocation points (the QP's pyramid,
+``FrictionBudget.Pyramid``; λ from ``ReducedDynamics.CalcConstraintForce``). Between those
+points distances and friction are not bounded: the plan reports their excess at
+``check_samples`` points per interval (``Plan.violations["between"]``). Every constraint has a
+description ``group[k]`` (``dynamics``, ``efforts``, ``speeds``, ``control_points``,
+``joint_limits``, ``distances``, ``friction``, ``goal``, ``start``, ``time``), by which the
+result's violations are reported.
 
 The input is scaled, u = τ_ref ⊙ u' (τ_ref: the effort limits where finite, else the diagonal
 of M at the start: the force for 1 m/s² or 1 rad/s²), so that the solver's variables are of
@@ -74,6 +79,9 @@ if TYPE_CHECKING:
 __all__ = ["CONSTRAINT_GROUPS", "DistanceRows", "PlanningError", "SolveAttempt",
            "Transcription"]
 
+#: Where between two knots (as a fraction of the interval) the distances are kept: the
+#: quarter points and the collocation point.
+INNER_POINTS = (0.25, 0.5, 0.75)
 #: The constraint groups, as the violations are reported.
 CONSTRAINT_GROUPS = ("start", "goal", "time", "dynamics", "efforts", "speeds", "accelerations",
                      "joint_limits", "control_points", "distances", "friction")
@@ -327,19 +335,30 @@ class Transcription:
                         return self._ControlPoints(_sign, v)
 
                     self._Add(prog.AddConstraint(Evaluator(Rows), lb, ub, z), "control_points", k)
-        # ---- the collocation constraints (with the distances at the collocation points) ---
-        self._mid_rows = self._MidpointRowBounds()
-        for k in range(N - 1):
-            z = np.concatenate([[self.h], self.X[k], self.U[k], self.X[k + 1], self.U[k + 1]])
-            lb, ub = self._mid_rows
-            lb = np.concatenate([np.zeros(self.nx), lb])
-            ub = np.concatenate([np.zeros(self.nx), ub])
-            self._Add(prog.AddConstraint(Evaluator(self._Interval), lb, ub, z), "dynamics", k)
-        # ---- friction --------------------------------------------------------------------
+        # ---- the collocation constraints ---------------------------------------------------
         self.friction = None
         if options.friction is not None and not self.kinematic:
             self.friction = _FrictionRows(robot, dynamics, options.friction, friction_loads,
                                           self.u_scale)
+        for k in range(N - 1):
+            z = np.concatenate([[self.h], self.X[k], self.U[k], self.X[k + 1], self.U[k + 1]])
+            zeros = np.zeros(self.nx)
+            self._Add(prog.AddConstraint(Evaluator(self._Interval), zeros, zeros, z),
+                      "dynamics", k)
+            # Between the knots: the distances at the cubic's quarter points and midpoint (the
+            # collocation point), the friction budget at the collocation point.
+            if self.distances is not None:
+                P = len(self.distances) * len(INNER_POINTS)
+                self._Add(prog.AddConstraint(Evaluator(self._InnerDistances),
+                                             np.full(P, options.minimum_distance),
+                                             np.full(P, np.inf), z), "distances", k)
+            if self.friction is not None:
+                rows = self.friction.size
+                self._Add(prog.AddConstraint(Evaluator(self._MidpointFriction),
+                                             np.full(rows, -np.inf), np.zeros(rows), z),
+                          "friction", k)
+        # ---- friction at the knots ---------------------------------------------------------
+        if self.friction is not None:
             for k in range(N):
                 z = np.concatenate([self.X[k], self.U[k]])
                 rows = self.friction.size
@@ -355,14 +374,6 @@ class Transcription:
         binding.evaluator().set_description(group if k is None else f"{group}[{k}]")
         self._groups.setdefault(group, []).append(binding)
         return binding
-
-    def _MidpointRowBounds(self):
-        lb, ub = [], []
-        if self.distances is not None:
-            P = len(self.distances)
-            lb.append(np.full(P, self.options.minimum_distance))
-            ub.append(np.full(P, np.inf))
-        return np.concatenate([np.zeros(0), *lb]), np.concatenate([np.zeros(0), *ub])
 
     def Midpoint(self, h: float, xk: np.ndarray, uk: np.ndarray, xk1: np.ndarray,
                  uk1: np.ndarray) -> tuple:
@@ -412,24 +423,57 @@ class Transcription:
         rows = np.concatenate([n + self.speed_index, self.joint_index]).astype(int)
         return P[rows], D[rows]
 
+    def _Split(self, z):
+        nx, nu = self.nx, self.nu
+        return (z[0], z[1:1 + nx], z[1 + nx:1 + nx + nu], z[1 + nx + nu:1 + 2 * nx + nu],
+                z[1 + 2 * nx + nu:])
+
     def _Interval(self, z):
-        nx, nu, n = self.nx, self.nu, self.n
-        h = z[0]
-        xk, uk = z[1:1 + nx], z[1 + nx:1 + nx + nu]
-        xk1, uk1 = z[1 + nx + nu:1 + 2 * nx + nu], z[1 + 2 * nx + nu:]
+        nx = self.nx
+        h, xk, uk, xk1, uk1 = self._Split(z)
         xc, uc, xdc, Dxc, Duc, Dxd, fc, Fc = self.Midpoint(h, xk, uk, xk1, uk1)
         # The defect times h: in the state's units (m, rad, m/s, rad/s), which the solvers'
         # feasibility tolerance is then measured in.
         defect = xdc - fc
         D = h * (Dxd - Fc[:, :nx] @ Dxc - Fc[:, nx:] @ Duc)
         D[:, 0] += defect
-        rows = [h * defect]
-        J = [D]
-        if self.distances is not None:
-            d, Jd = self.distances(xc[:n])
+        return h * defect, D
+
+    def InnerPoint(self, s: float, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The interval's cubic x(t_k + s h) (Hermite through (x_k, f_k), (x_{k+1}, f_{k+1}))
+        and its Jacobian w.r.t. z = (h, x_k, u_k, x_{k+1}, u_{k+1})."""
+        nx, nu = self.nx, self.nu
+        h, xk, uk, xk1, uk1 = self._Split(z)
+        fk, Fk = self.f(xk, uk)
+        fk1, Fk1 = self.f(xk1, uk1)
+        h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
+        h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
+        x = h00 * xk + h10 * h * fk + h01 * xk1 + h11 * h * fk1
+        D = np.zeros((nx, z.size))
+        eye = np.eye(nx)
+        D[:, 0] = h10 * fk + h11 * fk1
+        D[:, 1:1 + nx] = h00 * eye + h10 * h * Fk[:, :nx]
+        D[:, 1 + nx:1 + nx + nu] = h10 * h * Fk[:, nx:]
+        D[:, 1 + nx + nu:1 + 2 * nx + nu] = h01 * eye + h11 * h * Fk1[:, :nx]
+        D[:, 1 + 2 * nx + nu:] = h11 * h * Fk1[:, nx:]
+        return x, D
+
+    def _InnerDistances(self, z):
+        n = self.n
+        rows, J = [], []
+        for s in INNER_POINTS:
+            x, D = self.InnerPoint(s, z)
+            d, Jd = self.distances(x[:n])
             rows.append(d)
-            J.append(Jd @ Dxc[:n])
+            J.append(Jd @ D[:n])
         return np.concatenate(rows), np.vstack(J)
+
+    def _MidpointFriction(self, z):
+        nx = self.nx
+        h, xk, uk, xk1, uk1 = self._Split(z)
+        xc, uc, _, Dxc, Duc, _, _, _ = self.Midpoint(h, xk, uk, xk1, uk1)
+        rows, Jc = self.friction(np.concatenate([xc, uc]))
+        return rows, Jc[:, :nx] @ Dxc + Jc[:, nx:] @ Duc
 
     def _AddGoal(self, goal):
         prog, n = self.prog, self.n
@@ -680,6 +724,9 @@ class _FrictionRows:
             self._loads = WheelLoads(robot)
         self.mass = float(dynamics.multibody_dynamics.plant.CalcTotalMass(
             dynamics.multibody_dynamics.plant.CreateDefaultContext()))
+        pose = set(model.base.pose_indices())
+        self._shape_coordinates = [i for i in range(self.n) if i not in pose]
+        self._memo: dict = {}
 
     def Loads(self, q: np.ndarray) -> np.ndarray:
         """The normal loads [N] at q: the budget's (one, or one per wheel) or the static
@@ -691,15 +738,23 @@ class _FrictionRows:
         return np.asarray(self._loads(self._ws, q), dtype=float)
 
     def _LoadsAndGradient(self, q):
+        key = q.tobytes()
+        hit = self._memo.get(key)
+        if hit is not None:
+            return hit
         N0 = self.Loads(q)
-        if self._fixed is not None:
-            return N0, np.zeros((N0.size, self.n))
         G = np.zeros((N0.size, self.n))
-        step = 1e-6
-        for i in range(self.n):
-            dq = np.zeros(self.n)
-            dq[i] = step
-            G[:, i] = (self.Loads(q + dq) - self.Loads(q - dq)) / (2 * step)
+        if self._fixed is None:
+            # The loads are the weight's share in the base's own frame: the base's planar pose
+            # does not change them (its columns stay zero).
+            step = 1e-6
+            for i in self._shape_coordinates:
+                dq = np.zeros(self.n)
+                dq[i] = step
+                G[:, i] = (self.Loads(q + dq) - self.Loads(q - dq)) / (2 * step)
+        if len(self._memo) > 4096:
+            self._memo.clear()
+        self._memo[key] = (N0, G)
         return N0, G
 
     def ConstraintForce(self, x: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -726,10 +781,19 @@ class _FrictionRows:
         return ExtractValue(rows).ravel(), ExtractGradient(rows)
 
     def __call__(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        # Memoized by the point (a solver asks for the values and the Jacobian apart).
+        key = b"rows" + z.tobytes()
+        hit = self._memo.get(key)
+        if hit is not None:
+            return hit
         nx = self.n + self.m
         x, u = z[:nx], z[nx:]
         rows, J = self.Rows(x, self.scale * u)
         J = J.copy()
         J[:, nx:] *= self.scale
         scale = 1.0 / (self.mass * 9.81)  # rows in units of the robot's weight
-        return rows * scale, J * scale
+        out = (rows * scale, J * scale)
+        if len(self._memo) > 4096:
+            self._memo.clear()
+        self._memo[key] = out
+        return out
