@@ -243,3 +243,36 @@ def test_bad_arguments(tiago):
         SimulateMpc(loop, 0.05, q0=[math.nan] * tiago.model.num_positions())
     with pytest.raises(ValueError, match="duration must be > 0"):
         SimulateMpc(loop, 0.0, q0=TIAGO_EXAMPLE.q0)
+
+
+def test_bad_ports(tiago):
+    from pydrake.systems.analysis import Simulator
+
+    from mm_drake.planning.mpc import RecedingHorizonController
+
+    controller = RecedingHorizonController(tiago, _Goal(tiago), moving_obstacles=[POLE],
+                                           options=MpcOptions(intervals=2))
+    x = np.concatenate([TIAGO_EXAMPLE.q0, np.zeros(tiago.model.num_actuators())])
+
+    def Initialize(x, obstacles):
+        # The initialization event is the first solve.
+        context = controller.CreateDefaultContext()
+        controller.get_plant_state_input_port().FixValue(context, x)
+        if obstacles is not None:
+            controller.get_obstacles_input_port().FixValue(context, obstacles)
+        Simulator(controller, context).Initialize()
+        return context
+
+    far = [5.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]
+    with pytest.raises(ValueError, match="'obstacles' is not connected"):
+        Initialize(x, None)
+    with pytest.raises(ValueError, match="'obstacles' holds non-finite values"):
+        Initialize(x, far[:5] + [math.nan, 1.0])
+    bad = x.copy()
+    bad[3] = math.nan
+    with pytest.raises(ValueError, match="'plant_state' holds non-finite values"):
+        Initialize(bad, far)
+    # With good inputs the first solve's record holds a finite τ, solved.
+    context = Initialize(x, far)
+    record = controller.record_layout.Split(controller.GetOutputPort("record").Eval(context))
+    assert np.all(np.isfinite(record["tau"])) and record["status"][0] == 0

@@ -14,25 +14,32 @@ linearized along the nominal's rollout from x₀ (one sequential-QP iteration pe
 a "real-time iteration"): the nominal is the previous step's solution shifted by one period, so
 the linearization is taken along the last plan, and successive steps converge on the
 nonlinear program's solution while the state moves. Condensed: the states are affine in δa
-(q_k = q̄_k + Q_k δa, η_k = η̄_k + E_k δa), so the QP's variables are the N·m accelerations and
-one slack per knot, solved by DAQP (``mm_drake.control.qp_solvers``, the whole-body QP's
-solver, dense and warm-started from its last working set).
+(q_k = q̄_k + Q_k δa, η_k = η̄_k + E_k δa), so the QP's variables are the N·m accelerations
+and one slack per knot whose distances it keeps, solved by DAQP
+(``mm_drake.control.qp_solvers``, the whole-body QP's solver, dense and warm-started from its
+last working set).
 
 Cost: the end-effector goal's error at every knot (the controller's own error,
 e = (p_goal − p_WE, Log(R_goal R_WEᵀ)) for ``"pose_so3"``, the planner's ``GoalRows`` for
 other goals), ``terminal_weight`` times heavier at the last knot, plus small weights on the
-accelerations and speeds (each divided by its limit). Constraints, the same as the planner's
-and the QP controller's, from the same data:
+accelerations and speeds (each divided by its limit) and, given a ``posture``, on the
+redundant coordinates' distance from it (all but the base's x, y). Constraints, the same as
+the planner's and the QP controller's, from the same data:
 
 - *efforts*: τ_k = (Sᵀ E)⁻¹ (M(q_k) a_k + m(q_k, η_k)) (eq. 9, the robot's generated
   ``InverseDynamicsTorqueFunction``: affine in a_k) within the effort limits
   (``robot.ActuatorLimits()`` or ``MpcOptions.limits``) at knots 0 … N − 1; exact at knot 0,
   beyond it with (Sᵀ E)⁻¹ M at the measured state and the bias (Sᵀ E)⁻¹ m at the nominal knot;
-- *speeds*: |η_k| within the speed limits (less ``speed_margin``), knots 1 … N;
+- *speeds*: |η_k| within the speed limits (less ``speed_margin``) and *joint limits*: q_k
+  inside ``robot.position_limits()`` (``joint_limit_margin`` inside), knots 1 … N; where
+  braking at the acceleration limits cannot bring a speed or a joint inside its limit by knot
+  k, the bound there is what that braking reaches (the rows can always hold: the most the
+  actuator can do);
 - *accelerations*: |a_k| <= ``acceleration_limits`` (also the linearization's trust region);
-- *joint limits*: q_k inside ``robot.position_limits()`` (``joint_limit_margin`` inside);
-- *distances*: d(q_k) + Jd δq_k + s_k >= d_min at knots 1 … N for the ``max_distance_pairs``
-  closest pairs, d and Jd from ``mm_drake.scene.DistanceQuery`` (its own plant and SceneGraph);
+- *distances*: d(q_k) + Jd δq_k + s_k >= d_min at every ``distance_stride``-th knot and the
+  last, for the ``max_distance_pairs`` closest pairs there, d and Jd from
+  ``mm_drake.scene.DistanceQuery`` (its own plant and SceneGraph; a query per knot is the
+  step's largest cost, hence the stride);
   the slack s_k >= 0 (penalty ρ (s + ½ s²), exact as the QP controller's) keeps the QP feasible
   when an obstacle appears too close to avoid; a step whose slack is used is reported
   ``"relaxed"``.
