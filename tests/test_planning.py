@@ -82,10 +82,20 @@ def pioneer_plan(pioneer, pioneer_goal, pioneer_limits):
                           robot_spec="pioneer")
 
 
+#: The elbow's range in the test's cartbot (±2.5 rad in tests/cartbot.py): the motion below
+#: swings it to -0.96 rad when free, so the limit binds.
+ELBOW_LIMIT = 0.7
+
+
 @pytest.fixture(scope="module")
 def cartbot_urdf(tmp_path_factory):
+    root = ET.fromstring(CartbotUrdf())
+    for joint in root.iter("joint"):
+        if joint.get("name") == "elbow":
+            joint.find("limit").set("lower", repr(-ELBOW_LIMIT))
+            joint.find("limit").set("upper", repr(ELBOW_LIMIT))
     path = tmp_path_factory.mktemp("cartbot") / "cartbot.urdf"
-    path.write_text(CartbotUrdf())
+    path.write_text(ET.tostring(root, encoding="unicode"))
     return path
 
 
@@ -171,6 +181,9 @@ def test_cartbot_plan_joint_limits_efforts_speeds(cartbot, cartbot_urdf, cartbot
     ia = [cartbot.model.actuator_velocity_names().index(j + "dot") for j in arm]
     _, X, U = _Everywhere(plan)
     assert np.all(X[:, iq] >= lower) and np.all(X[:, iq] <= upper)
+    # The elbow's limit binds (joint_limit_margin 1e-3 inside it).
+    assert lower[1] == -ELBOW_LIMIT
+    assert np.min(plan.q[:, iq[1]]) <= lower[1] + plan.options.joint_limit_margin + KNOT_TOL
     assert np.all(np.abs(X[:, n + np.array(ia)]) <= velocity)
     assert np.all(np.abs(U[:, ia]) <= effort * (1 + KNOT_TOL))
     # Minimum time drives the arm at its speed limit (less the margin): the rows are active.
@@ -202,7 +215,7 @@ def test_cartbot_plan_friction(cartbot, cartbot_plan):
     _, X, U = plan.Sample(9)
     between = [Use(x, t) for x, t in zip(X, U)]
     # Between knots λ follows the interpolated state; the budget is kept at the knots and the
-    # collocation points: measured 0.47 % over μ N at 8 knots (1.1 % with the knots alone);
+    # collocation points: measured 0.35 % over μ N at 8 knots (1.1 % with the knots alone);
     # 1 % allowed. The plan reports that excess [N].
     assert max(between) <= 1.01
     assert max(between) > 1.0 + 1e-4  # the excess exists, and the plan says it
@@ -231,7 +244,7 @@ def test_cartbot_plan_distances(cartbot, cartbot_plan):
     _, X, _ = plan.Sample(plan.options.check_samples)  # where the plan looked too
     between = [Closest(spheres, x[:n]) for x in X]
     # Kept at the knots and at each interval's quarter points and collocation point: between
-    # them the cubic bends; measured 0.097 mm inside d_min at 8 knots (0.53 mm with the knots
+    # them the cubic bends; measured 0.11 mm inside d_min at 8 knots (0.53 mm with the knots
     # and collocation points alone); 0.5 mm allowed.
     assert min(between) >= d_min - 5e-4
     assert plan.violations["between"]["distances"] == pytest.approx(
@@ -546,3 +559,58 @@ def test_bad_planner_arguments(pioneer, pioneer_goal):
             limits=ActuatorLimits(("a",), (1.0,), (1.0,))))
     with pytest.raises(ValueError, match="has no collision geometry"):
         PlanTrajectory(pioneer, Q0, pioneer_goal, scene=POST)
+    # A pose goal (pose_so3's RigidTransform) for the Pioneer's planar task.
+    from pydrake.math import RigidTransform
+
+    with pytest.raises(ValueError, match="target has 6 numbers; the robot's task 'planar_pose'"):
+        PlanTrajectory(pioneer, Q0, EndEffectorGoal(target=RigidTransform([1.0, 0.0, 0.5])))
+    from mm_drake.planning.problem import GoalFromDict
+
+    with pytest.raises(ValueError, match="kind must be one of"):
+        GoalFromDict({"kind": "joint_space", "target": [0.0]})
+
+
+# ---- 5. one friction pyramid -----------------------------------------------------------------
+def test_the_pyramid_is_the_budgets_and_generic():
+    """FrictionBudget.Pyramid (used by the QP and the planner) against the class docstring's
+    inequalities written out, at both levels, and on AutoDiffXd loads the same values with the
+    loads' derivatives carried (the planner's ∂/∂q)."""
+    from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
+
+    budget = FrictionBudget(mu=0.4, safety=0.9)
+    mu = 0.4 * 0.9
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        loads = rng.uniform(10.0, 200.0, 2)
+        lam = rng.uniform(-50.0, 50.0, 3)
+        tau = rng.uniform(-50.0, 50.0, 4)
+        # Base level: |τ_v| + |λ_lat| <= μ ΣN, the largest face is the sum of magnitudes.
+        G_l, G_t, b = budget.Pyramid("base", loads, 4)
+        rows = G_l @ lam[:1] + G_t @ tau - b
+        assert np.max(rows) == pytest.approx(abs(tau[0]) + abs(lam[0]) - mu * loads.sum(),
+                                             abs=1e-12)
+        # Wheel level: |traction_i| + |λ_lat| N_i / ΣN <= μ N_i per wheel.
+        G_l, G_t, b = budget.Pyramid("wheels", loads, 4)
+        rows = (G_l @ lam + G_t @ tau - b).reshape(2, 4)
+        for wheel in range(2):
+            share = loads[wheel] / loads.sum()
+            assert np.max(rows[wheel]) == pytest.approx(
+                abs(lam[1 + wheel]) + abs(lam[0]) * share - mu * loads[wheel], abs=1e-12)
+        assert not np.any(G_t)
+        # AutoDiffXd loads: the same numbers, and d(rows)/d(loads) by central differences.
+        ad = InitializeAutoDiff(loads).ravel()
+        A_l, _, A_b = budget.Pyramid("wheels", ad, 4)
+        ad_rows = A_l @ lam - A_b
+        np.testing.assert_allclose(ExtractValue(ad_rows).ravel(), G_l @ lam - b, atol=1e-12)
+        step = 1e-6
+        for i in range(2):
+            dN = np.zeros(2)
+            dN[i] = step
+            up = budget.Pyramid("wheels", loads + dN, 4)
+            down = budget.Pyramid("wheels", loads - dN, 4)
+            fd = ((up[0] @ lam - up[2]) - (down[0] @ lam - down[2])) / (2 * step)
+            np.testing.assert_allclose(ExtractGradient(ad_rows)[:, i], fd, atol=1e-7)
+    with pytest.raises(ValueError, match="one normal load per driven wheel"):
+        budget.Pyramid("wheels", [1.0, 2.0, 3.0], 4)
+    with pytest.raises(ValueError, match="mode must be 'base' or 'wheels'"):
+        budget.Pyramid("caster", [1.0, 2.0], 4)
