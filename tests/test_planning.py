@@ -404,6 +404,12 @@ def test_plan_files_round_trip(pioneer, pioneer_plan, tmp_path, suffix):
     assert again.read_text() == path.read_text()
 
 
+def test_a_plan_without_its_robots_name_is_not_saved(cartbot_plan, tmp_path):
+    with pytest.raises(ValueError, match="does not know its robot's name"):
+        cartbot_plan.Save(tmp_path / "plan.toml")
+    assert not (tmp_path / "plan.toml").exists()
+
+
 def test_bad_plan_files(pioneer_plan, tmp_path):
     import yaml
 
@@ -424,9 +430,12 @@ def test_bad_plan_files(pioneer_plan, tmp_path):
     Refused({"q": data["q"][:-1]}, "'q' must be finite numbers of shape")
     Refused({"times": data["times"][::-1]}, "increasing")
     Refused({"tau": [["x"] * 4] * len(data["times"])}, "tau")
+    Refused({"tau": [[float("nan")] * 4] * len(data["times"])}, "'tau' must be finite")
     Refused({"position_names": ["a", "b", "c", "d", "e"]}, "position_names")
     Refused({"goal": {"kind": "elsewhere"}}, "goal: kind must be one of")
     Refused({"options": {**data["options"], "knots": 2}}, "knots must be an integer >= 3")
+    Refused({"robot": "pioneer_xl"}, r"bad.yaml.*robot: unknown robot 'pioneer_xl'")
+    Refused({"robot_options": {"wheels": 3}}, r"bad.yaml.*robot: ")
     (tmp_path / "broken.toml").write_text("kind = [")
     with pytest.raises(ValueError, match="broken.toml"):
         LoadPlan(tmp_path / "broken.toml")

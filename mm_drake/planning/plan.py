@@ -248,7 +248,10 @@ def LoadPlan(path: str | os.PathLike[str], robot: Robot | None = None) -> Plan:
         options = data.get("robot_options", {})
         if not isinstance(options, dict):
             raise WrongField(where, "robot_options", "a table", options)
-        robot = MakeRobot(data["robot"], **options)
+        try:
+            robot = MakeRobot(data["robot"], **options)
+        except (ValueError, TypeError) as err:
+            raise ValueError(f"{where}: robot: {err}") from None
     model = robot.model
     for field_name, names in (("position_names", model.position_names()),
                               ("actuator_names", model.actuator_velocity_names())):

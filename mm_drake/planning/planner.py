@@ -26,9 +26,11 @@ raises :class:`~mm_drake.planning.transcription.PlanningError` saying what was t
 
 When to use which: the kinematic variant (``dynamics="kinematic"``) is fast (its derivative is
 S(q) η and its input η̇, no dynamics evaluated) and enough when the motion is slow against the
-motors (the efforts are then only checked, from eq. 9); the reduced dynamics when the motors'
-efforts, the floor's friction or the motion's duration under them matter (minimum time, heavy
-loads, fast moves).
+motors (the efforts are then only checked, from eq. 9); its minimum time needs
+``acceleration_limits`` (without a bound on η̇ it is not defined, and ``PlanOptions`` refuses
+it), or give it a fixed duration. The reduced dynamics when the motors' efforts, the floor's
+friction or the motion's duration under them matter (minimum time, heavy loads, fast moves):
+its minimum time is bounded by the effort limits themselves.
 
 Units: SI.
 """
@@ -65,9 +67,7 @@ __all__ = ["PlanKinematicTrajectory", "PlanTrajectory"]
 INITIAL_GUESSES = ("auto", "interpolation", "kinematic")
 #: The solvers each ``PlanOptions.solver`` tries, in order. IPOPT first: on these programs
 #: (constraints in their units, a tolerance in those units) it converged where SNOPT, whose
-#: feasibility is relative to the solution's size, stopped short or took many times longer
-#: (the Pioneer's minimum time at 15 knots: IPOPT 2.7 s; SNOPT 43 s at a tolerance scaled to
-#: the same absolute violation, or its iteration limit without the speed rows).
+#: feasibility is relative to the solution's size, stopped short or took many times longer.
 SOLVER_ORDER = {"auto": ("ipopt", "snopt"), "snopt": ("snopt",), "ipopt": ("ipopt",)}
 
 
