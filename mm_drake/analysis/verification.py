@@ -23,6 +23,16 @@ Tolerances (why they are what they are):
   leaves margin without hiding a wrong term (any modelling error is >= 1e-4 here).
 - ``TOL_FD = 1e-8``: central differences with step h = 1e-6 have truncation error
   h²/6 |f'''| ~ 2e-13 and round-off ~ ε |f| / h ~ 2e-10 for |f| ~ 1.
+- The simulations (τ = 0 for the energy, the closed loop for eq. 10) run Drake's
+  ``runge_kutta5`` (:data:`CHECK_INTEGRATOR`). An error-controlled scheme whose error estimate
+  is O(h^p) steps h ~ accuracy^(1/p) / ω, ω the motion's fastest rate: a run costs its duration
+  times ω times accuracy^(-1/p). ω is the robot's (an arm folding under gravity whips its light
+  distal links; a free-falling torso carries its arm along), accuracy^(-1/p) the scheme's: at
+  the accuracies the tolerances below need, p = 5 (Dormand–Prince) instead of 3
+  (``runge_kutta3``, Drake's default) lengthens every step ~20 times at 1e-10, on any robot.
+  The runs are not stiff (their fastest linearized mode is slower than the longest step they
+  take), so an implicit scheme would not lengthen the steps, only add Jacobians.
+  ``benchmarks/bench_verify.py`` measures the cost.
 """
 
 from __future__ import annotations
@@ -49,6 +59,12 @@ __all__ = [
     "SkippedCheck",
     "TOL_EXACT",
     "TOL_FD",
+    "CHECK_INTEGRATOR",
+    "ENERGY_ACCURACY",
+    "ENERGY_TOLERANCE",
+    "CLOSED_LOOP_ACCURACY",
+    "CLOSED_LOOP_TOLERANCE",
+    "SimulateUnforced",
     "RandomConfigurations",
     "AutoDiffJacobian",
     "CheckJacobianAgainstAutoDiff",
@@ -79,6 +95,22 @@ __all__ = [
 TOL_EXACT = 1e-12
 TOL_FD = 1e-8
 _FD_STEP = 1e-6
+#: Drake's integration scheme of the checks' simulations (see the module docstring):
+#: Dormand–Prince, order 5 with an embedded order-4 error estimate.
+CHECK_INTEGRATOR = "runge_kutta5"
+#: The unforced run's target accuracy and the energy's tolerance (largest change of KE + V
+#: relative to the largest KE along the run). Each step's local error is below ~accuracy
+#: (relative) and the drift sums them with both signs: 1e-9 is more than ten times the drift of
+#: a correct model on every preset and a thousandth of a Coriolis term's wrong by 1e-6 of itself
+#: (tests/test_verification_cost.py).
+ENERGY_ACCURACY = 1e-10
+ENERGY_TOLERANCE = 1e-9
+#: The closed-loop run's target accuracy and the tolerance on its task error against eq. 10's
+#: closed form (the error itself is O(0.1) m or rad): a correct model's difference is the
+#: scheme's and round-off, orders of magnitude below; a plant 1 % heavier than the controller's
+#: model is off by millimetres.
+CLOSED_LOOP_ACCURACY = 1e-8
+CLOSED_LOOP_TOLERANCE = 1e-9
 
 
 @dataclass
@@ -489,22 +521,28 @@ def CheckEnergyRate(robot: Robot, dynamics: ReducedDynamics | None = None, num: 
 
 
 def SimulateUnforced(robot: Robot, q0: npt.ArrayLike, eta0: npt.ArrayLike, duration: float,
-                     accuracy: float = 1e-10,
-                     dynamics: ReducedDynamics | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Simulates the plant with τ = 0 (Drake Simulator, default integrator at ``accuracy``);
-    returns (times, x) with x = [q; η] sampled every 10 ms (``duration`` >= 0.01 s: at least two
-    samples to compare)."""
+                     accuracy: float = ENERGY_ACCURACY,
+                     dynamics: ReducedDynamics | None = None,
+                     integrator: str = CHECK_INTEGRATOR) -> tuple[np.ndarray, np.ndarray]:
+    """Simulates the plant with τ = 0 (Drake Simulator; ``integrator``, one of Drake's
+    error-controlled schemes, at ``accuracy``); returns (times, x) with x = [q; η] sampled every
+    10 ms (``duration`` >= 0.01 s: at least two samples to compare)."""
     from mm_drake.validation import RealNumber
 
     duration = RealNumber("duration", duration, "s", owner="SimulateUnforced", minimum=0.01)
     accuracy = RealNumber("accuracy", accuracy, "", owner="SimulateUnforced", minimum=0.0,
                           maximum=0.1, strict=True)
-    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.analysis import GetIntegrationSchemes, ResetIntegratorFromFlags, Simulator
     from pydrake.systems.framework import DiagramBuilder
     from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
+    from mm_drake.systems.closed_loop import DEFAULT_MAX_STEP, GuardAgainstStaleCaches
     from mm_drake.systems.plant import MobileManipulatorPlant
 
+    schemes = GetIntegrationSchemes()
+    if integrator not in schemes:
+        raise ValueError(f"SimulateUnforced: unknown integrator {integrator!r}; Drake's schemes "
+                         f"are {schemes}")
     builder = DiagramBuilder()
     plant = builder.AddSystem(MobileManipulatorPlant(robot, dynamics))
     zero = builder.AddSystem(ConstantVectorSource(np.zeros(robot.model.num_actuators())))
@@ -514,7 +552,14 @@ def SimulateUnforced(robot: Robot, q0: npt.ArrayLike, eta0: npt.ArrayLike, durat
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
     plant.SetStateInContext(plant.GetMyMutableContextFromRoot(context), q0, eta0)
-    simulator.get_mutable_integrator().set_target_accuracy(accuracy)
+    try:
+        ResetIntegratorFromFlags(simulator, integrator, DEFAULT_MAX_STEP).set_target_accuracy(
+            accuracy)
+    except RuntimeError as e:  # no error estimate (explicit_euler, ...), or not for this system
+        raise ValueError(f"SimulateUnforced: the integrator {integrator!r} cannot run an "
+                         f"error-controlled simulation of the plant ({e}); give one that can, "
+                         f"e.g. {CHECK_INTEGRATOR!r}") from None
+    GuardAgainstStaleCaches(context, integrator)
     simulator.AdvanceTo(duration)
     log = logger.FindLog(context)
     return log.sample_times(), log.data()
@@ -522,17 +567,22 @@ def SimulateUnforced(robot: Robot, q0: npt.ArrayLike, eta0: npt.ArrayLike, durat
 
 def CheckEnergyAndConstraintAlongTrajectory(robot: Robot, dynamics: ReducedDynamics | None = None,
                                            duration: float = 10.0,
-                                           seed: int = 33) -> list[CheckResult]:
-    """τ = 0 for ``duration`` s from a random state: the energy KE + V stays constant (its
-    largest change relative to the largest kinetic energy along the run, the scale of the
-    energy exchanged; tolerance 1e-7 at integrator accuracy 1e-10, i.e. ~1e3 steps' worth of
-    local error) and |Aᵀq̇| stays at machine precision (tolerance 1e-14)."""
+                                           seed: int = 33, *,
+                                           accuracy: float = ENERGY_ACCURACY
+                                           ) -> list[CheckResult]:
+    """τ = 0 for ``duration`` s from a random state (:func:`SimulateUnforced` at ``accuracy``,
+    the plant's own generated eq. 8): the energy KE + V, computed by ``dynamics`` (½ ηᵀ M η and
+    Drake's ``CalcPotentialEnergy``), stays constant (its largest change relative to the largest
+    kinetic energy along the run, the scale of the energy exchanged; :data:`ENERGY_TOLERANCE`
+    at :data:`ENERGY_ACCURACY`: a correct model's drift shrinks with the accuracy, a wrong
+    model's does not), and the plant's q̇ at every logged state keeps the constraints, |Aᵀq̇| at
+    machine precision (tolerance 1e-14)."""
     model = robot.model
     dynamics = dynamics or robot.MakeDynamics()
     multibody = dynamics.multibody_dynamics
     q0 = RandomConfigurations(model, 1, seed)[0]
     eta0 = RandomActuatorVelocities(model, 1, seed)[0]
-    times, x = SimulateUnforced(robot, q0, eta0, duration, dynamics=dynamics)
+    times, x = SimulateUnforced(robot, q0, eta0, duration, accuracy, dynamics)
     n = model.num_positions()
     kinetic = np.array([dynamics.CalcKineticEnergy(x[:n, i], x[n:, i])
                         for i in range(len(times))])
@@ -541,16 +591,20 @@ def CheckEnergyAndConstraintAlongTrajectory(robot: Robot, dynamics: ReducedDynam
     drift = float(np.max(np.abs(energy - energy[0])) / np.max(kinetic))
     constraint = 0.0
     if model.num_constraints():
-        constraint = max(float(np.max(np.abs(model.CalcA(x[:n, i]).T
-                                             @ model.CalcQdot(x[:n, i], x[n:, i]))))
-                         for i in range(len(times)))
+        # q̇ as the plant integrates it (its generated eq. 8), not S η recomputed here.
+        plant_derivatives, ws = dynamics.StateDerivativeFunction(), dynamics.CreateWorkspace()
+        zero = [0.0] * model.num_actuators()
+        constraint = max(float(np.max(np.abs(model.CalcA(x[:n, i]).T @ np.array(
+            plant_derivatives(ws, x[:n, i].tolist(), x[n:, i].tolist(), zero)[:n]))))
+            for i in range(len(times)))
     name = f"A^T qdot = 0 along the trajectory, {duration:g} s"
+    simulator = f"Drake Simulator, {CHECK_INTEGRATOR} at accuracy {accuracy:g}"
     return [
         CheckResult(f"energy conserved (KE + V), tau = 0, {duration:g} s (relative drift)", drift,
-                    1e-7, len(times), "Drake Simulator, accuracy 1e-10"),
-        CheckResult(name, constraint, 1e-14, len(times), "Drake Simulator")
+                    ENERGY_TOLERANCE, len(times), simulator),
+        CheckResult(name, constraint, 1e-14, len(times), simulator)
         if model.num_constraints() else
-        SkippedCheck(name, _NO_CONSTRAINT, 1e-14, "Drake Simulator"),
+        SkippedCheck(name, _NO_CONSTRAINT, 1e-14, simulator),
     ]
 
 
@@ -705,13 +759,17 @@ def _InitialError(model, trajectory, q0, eta0):
 
 
 def CheckClosedLoop(robot: Robot, duration: float = 6.0,
-                    accuracy: float = 1e-8) -> list[CheckResult]:
-    """One closed-loop run, checked: the task error against eq. 10 (see
-    :func:`CheckClosedLoopAgainstEq10`) and, for a robot with joint limits, the smallest margin
-    of any joint to its limits along the run (must stay >= 0: every logged q inside
-    ``robot.position_limits()``). The null-space term is ``"joint_limits"`` for a robot with
-    joint limits, else ``"manipulability"``. ``duration`` >= 0.1 s (the run is logged every
-    10 ms: at least ten samples to compare with eq. 10)."""
+                    accuracy: float = CLOSED_LOOP_ACCURACY, *,
+                    plant_dynamics: ReducedDynamics | None = None) -> list[CheckResult]:
+    """One closed-loop run (:data:`CHECK_INTEGRATOR` at ``accuracy``), checked: the task error
+    against eq. 10 (see :func:`CheckClosedLoopAgainstEq10`) and, for a robot with joint limits,
+    the smallest margin of any joint to its limits along the run (must stay >= 0: every logged
+    q inside ``robot.position_limits()``). The null-space term is ``"joint_limits"`` for a robot
+    with joint limits, else ``"manipulability"``. ``duration`` >= 0.1 s (the run is logged every
+    10 ms: at least ten samples to compare with eq. 10). The controller runs on
+    ``robot.MakeDynamics()``; so does the plant unless ``plant_dynamics`` is given (eq. 10 holds
+    for a perfect model only: other plant dynamics are a model error, which the check must
+    report)."""
     from mm_drake.systems.closed_loop import BuildClosedLoop, Simulate
     from mm_drake.validation import RealNumber
 
@@ -723,14 +781,19 @@ def CheckClosedLoop(robot: Robot, duration: float = 6.0,
     trajectory = _CheckTrajectory(robot, q0, duration)
     e0, ed0 = _InitialError(model, trajectory, q0, eta0)
     limited = HasJointLimits(robot)
+    dynamics = robot.MakeDynamics()
     closed_loop = BuildClosedLoop(robot, trajectory, kp, kd,
+                                  plant_dynamics=plant_dynamics or dynamics,
+                                  controller_dynamics=dynamics,
                                   null_space="joint_limits" if limited else "manipulability")
-    result = Simulate(closed_loop, duration, q0=q0, eta0=eta0, accuracy=accuracy)
+    result = Simulate(closed_loop, duration, q0=q0, eta0=eta0, integrator=CHECK_INTEGRATOR,
+                      accuracy=accuracy)
     analytic = np.column_stack([AnalyticErrorOfEq10(result.times, e0[i], ed0[i], kp[i], kd[i])
                                 for i in range(p)])
     err = float(np.max(np.abs(result.posture_error - analytic)))
-    results = [CheckResult(f"closed loop = analytic eq. 10 error, {duration:g} s", err, 1e-7,
-                           len(result.times), f"closed form, integrator accuracy {accuracy:g}")]
+    results = [CheckResult(f"closed loop = analytic eq. 10 error, {duration:g} s", err,
+                           CLOSED_LOOP_TOLERANCE, len(result.times),
+                           f"closed form; {CHECK_INTEGRATOR} at accuracy {accuracy:g}")]
     if limited:
         results.append(CheckResult(
             f"closed loop: joints inside their limits, {duration:g} s (smallest margin, lower "
@@ -740,14 +803,13 @@ def CheckClosedLoop(robot: Robot, duration: float = 6.0,
 
 
 def CheckClosedLoopAgainstEq10(robot: Robot, duration: float = 6.0,
-                               accuracy: float = 1e-8) -> CheckResult:
+                               accuracy: float = CLOSED_LOOP_ACCURACY) -> CheckResult:
     """With a perfect model and B of full rank, the logged task error of the closed loop equals
     the analytic solution of eq. 10 from the same initial error and rate, per coordinate
     (K_p = diag(4, 9, 6, ...), K_d = diag(4, 3, 7, ...): critically, under- and over-damped).
     The initial error and rate are computed independently of the controller
     (:func:`_InitialError`; for a pose on SO(3) in the coordinates
-    e = (p_d − p_WE, Log(R_d R_WEᵀ))). Tolerance 1e-7 at integrator accuracy 1e-8 (the error is
-    O(0.1)); seen ~5e-10 (the paper's robot) to ~2e-9 (TIAGo)."""
+    e = (p_d − p_WE, Log(R_d R_WEᵀ))). Tolerance :data:`CLOSED_LOOP_TOLERANCE`."""
     return CheckClosedLoop(robot, duration, accuracy)[0]
 
 
