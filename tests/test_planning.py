@@ -623,3 +623,52 @@ def test_the_pyramid_is_the_budgets_and_generic():
         budget.Pyramid("wheels", [1.0, 2.0, 3.0], 4)
     with pytest.raises(ValueError, match="mode must be 'base' or 'wheels'"):
         budget.Pyramid("caster", [1.0, 2.0], 4)
+
+
+def test_constraint_gradients_are_their_values_derivatives(cartbot, cartbot_plan, cartbot_goal):
+    """Every row the planner writes itself (the collocation defects, the distances between
+    knots, the friction pyramid at the knots and the collocation points, the control points,
+    the goal) has the Jacobian of its values: AutoDiffXd through each binding against central
+    differences, at the plan's knots moved off the solution."""
+    from pydrake.autodiffutils import ExtractGradient, InitializeAutoDiff
+
+    plan = cartbot_plan
+    m = cartbot.model.num_actuators()
+    transcription = Transcription(cartbot, np.concatenate([plan.q[0], plan.eta[0]]),
+                                  cartbot_goal, plan.options, POST, cartbot.ActuatorLimits(),
+                                  np.ones(m))
+    prog = transcription.prog
+    rng = np.random.default_rng(16)
+    z = np.zeros(prog.num_vars())
+    z[prog.FindDecisionVariableIndex(transcription.h)] = plan.times[1]
+    for k in range(plan.num_knots):
+        z[prog.FindDecisionVariableIndices(transcription.X[k])] = np.concatenate(
+            [plan.q[k], plan.eta[k]]) + 1e-3 * rng.standard_normal(transcription.nx)
+        z[prog.FindDecisionVariableIndices(transcription.U[k])] = plan.tau[k]
+    seen = set()
+    for binding in prog.generic_constraints():
+        # One binding of each kind (a group's rows at a knot and over an interval differ).
+        group = binding.evaluator().get_description().partition("[")[0]
+        kind = (group, binding.variables().size)
+        if kind in seen or group not in (
+                "dynamics", "distances", "friction", "control_points", "goal"):
+            continue
+        seen.add(kind)
+        values = prog.GetBindingVariableValues(binding, z)
+        J = ExtractGradient(binding.evaluator().Eval(InitializeAutoDiff(values)))
+        step = 1e-6
+        fd = np.zeros_like(J)
+        for i in range(values.size):
+            dz = np.zeros(values.size)
+            dz[i] = step
+            fd[:, i] = (binding.evaluator().Eval(values + dz)
+                        - binding.evaluator().Eval(values - dz)) / (2 * step)
+        # Central differences of smooth rows: O(step²) truncation, O(1e-16/step) round-off
+        # on rows of order one (the loads' own differences inside the friction rows: 1e-8).
+        np.testing.assert_allclose(J, fd, rtol=1e-5, atol=1e-6 * max(1.0, np.abs(fd).max()),
+                                   err_msg=binding.evaluator().get_description())
+    knot = transcription.nx + transcription.nu  # (x_k, u_k)
+    interval = 1 + 2 * knot  # (h, x_k, u_k, x_{k+1}, u_{k+1})
+    assert seen >= {("dynamics", interval), ("distances", interval), ("friction", interval),
+                    ("friction", knot), ("control_points", 1 + knot),
+                    ("goal", cartbot.model.num_positions())}
