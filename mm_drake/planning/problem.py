@@ -173,7 +173,8 @@ class PlanOptions:
         knots: N >= 3 knots, equally spaced in time (N − 1 intervals of h = T / (N − 1)).
         dynamics: ``"reduced"`` (eq. 8: the input is τ) or ``"kinematic"`` (the input is η̇;
             q̇ = S(q) η; no forces): see :data:`DYNAMICS_MODES`.
-        duration: T [s] fixed, or None: free within [min_duration, max_duration].
+        duration: T [s] fixed (within [min_duration, max_duration]), or None: free within
+            them.
         min_duration, max_duration: the bounds of a free T [s].
         objective: ``"time"``, ``"effort"`` or ``"sum"`` (:data:`OBJECTIVES`); ``"effort"``
             needs a fixed duration (with T free the effort falls without bound as T grows).
