@@ -355,6 +355,17 @@ def test_plan_distances_are_the_distance_querys(tiago, tmp_path):
             options.influence_distance
         assert dk == pytest.approx(expected, abs=1e-12)
     assert np.min(d) < options.influence_distance  # the arm passes within it
+    # The joints' figure: each of TIAGo's torso and arm joints has two finite limits, so two
+    # shaded spans beyond them, and its axis shows both limits.
+    from mm_drake.analysis.plan_plots import DrawPlanJoints
+
+    lower, upper = tiago.position_limits()
+    axes = [ax for ax in DrawPlanJoints(plan).axes if ax.get_visible()]
+    assert len(axes) == 8
+    for ax, i in zip(axes, range(3, 11)):
+        assert len(ax.patches) == 2
+        low, high = ax.get_ylim()
+        assert low < lower[i] and upper[i] < high
     paths = WritePlanFigures(plan, tmp_path, formats=("png",))
     assert [p.name for p in paths] == ["plan_joints.png", "plan_efforts.png", "plan_speeds.png",
                                        "plan_plane.png", "plan_distances.png"]
