@@ -180,6 +180,23 @@ def test_a_plan_file_is_drawn_again_without_solving(planned, tmp_path, capsys):
     assert re.search(r"wrote 8 files to ", printed)
 
 
+def test_a_plan_file_tracked_by_the_qp(planned, tmp_path, capsys):
+    """A plan file and --track --controller qp: the whole-body QP (1 ms) tracks the kinematic
+    plan, whose speeds and (eq. 9) efforts are inside the limits the QP keeps, as closely as the
+    analytic law does; the scenario says so."""
+    from mm_drake.scenarios.scenario import LoadScenario
+
+    out = tmp_path / "qp"
+    assert main(["plan", str(planned["out"] / "plan.toml"), "--out", str(out), "--no-figures",
+                 "--no-animation", "--track", "--controller", "qp", "--settle", "0.2"]) == 0
+    printed = capsys.readouterr().out
+    assert "tracked by the whole-body QP at 1 ms" in printed
+    scenario = LoadScenario(out / "track" / "scenario.yaml")
+    assert scenario.controller == "qp" and scenario.scene is None
+    logged = np.load(out / "track" / "simulation.npz")
+    assert np.max(np.abs(logged["r_d"] - logged["r"])) < 1e-3
+
+
 def _Write(tmp_path, text, name="p.toml"):
     path = tmp_path / name
     path.write_text(text)
