@@ -645,6 +645,14 @@ def test_constraint_gradients_are_their_values_derivatives(cartbot, cartbot_plan
         z[prog.FindDecisionVariableIndices(transcription.X[k])] = np.concatenate(
             [plan.q[k], plan.eta[k]]) + 1e-3 * rng.standard_normal(transcription.nx)
         z[prog.FindDecisionVariableIndices(transcription.U[k])] = plan.tau[k]
+    # The cubic's midpoint is the collocation point.
+    knot = transcription.nx + transcription.nu  # (x_k, u_k)
+    first = np.concatenate([[plan.times[1]], z[prog.FindDecisionVariableIndices(
+        np.concatenate([transcription.X[0], transcription.U[0], transcription.X[1],
+                        transcription.U[1]]))]])
+    np.testing.assert_allclose(transcription.InnerPoint(0.5, first)[0], transcription.Midpoint(
+        first[0], *np.split(first[1:], [transcription.nx, knot, knot + transcription.nx]))[0],
+        rtol=0, atol=1e-14)
     seen = set()
     for binding in prog.generic_constraints():
         # One binding of each kind (a group's rows at a knot and over an interval differ).
@@ -667,7 +675,6 @@ def test_constraint_gradients_are_their_values_derivatives(cartbot, cartbot_plan
         # on rows of order one (the loads' own differences inside the friction rows: 1e-8).
         np.testing.assert_allclose(J, fd, rtol=1e-5, atol=1e-6 * max(1.0, np.abs(fd).max()),
                                    err_msg=binding.evaluator().get_description())
-    knot = transcription.nx + transcription.nu  # (x_k, u_k)
     interval = 1 + 2 * knot  # (h, x_k, u_k, x_{k+1}, u_{k+1})
     assert seen >= {("dynamics", interval), ("distances", interval), ("friction", interval),
                     ("friction", knot), ("control_points", 1 + knot),

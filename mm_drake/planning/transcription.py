@@ -441,7 +441,8 @@ class Transcription:
 
     def InnerPoint(self, s: float, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The interval's cubic x(t_k + s h) (Hermite through (x_k, f_k), (x_{k+1}, f_{k+1}))
-        and its Jacobian w.r.t. z = (h, x_k, u_k, x_{k+1}, u_{k+1})."""
+        and its Jacobian w.r.t. z = (h, x_k, u_k, x_{k+1}, u_{k+1}), the inputs scaled as the
+        program's variables (:attr:`u_scale`); at s = 1/2 the collocation point x_c."""
         nx, nu = self.nx, self.nu
         h, xk, uk, xk1, uk1 = self._Split(z)
         fk, Fk = self.f(xk, uk)
