@@ -24,6 +24,7 @@ from mm_drake import PioneerCyton5Dof
 from mm_drake.codegen import (
     CACHE_DIR_VARIABLE,
     CodeStructure,
+    Generated,
     GenerationCounts,
     Rebind,
     UseCompiledCode,
@@ -161,6 +162,20 @@ def test_a_traced_law_holds_only_its_structure_and_numbers(pioneer):
         Rebind(fn, {"law_params": (1.0, 2.0, 3.0)})
     with pytest.raises(ValueError, match="got 'gains' of 16 values"):
         Rebind(fn, {"gains": law.parameters})
+
+
+def test_an_implementation_closing_over_numbers_is_refused(pioneer):
+    """What an implementation reads must be in the key or in a parameter vector: a number it
+    closes over would be folded into code shared by every value of it."""
+    robot, _ = pioneer
+    gain = 3.0
+
+    def Implementation(tape, x):
+        return [gain * x[0]]
+
+    with pytest.raises(ValueError, match=r"reads 'gain' \(a float\), which generated code is "
+                                         "not keyed by"):
+        Generated(robot.model, "scaled", Implementation, {"x": 1})
 
 
 def test_the_parameter_vector_holds_the_laws_numbers(pioneer):

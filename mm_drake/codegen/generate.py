@@ -27,7 +27,9 @@ systems get such functions, and the one place generated code is keyed:
 
 from __future__ import annotations
 
+import types
 from collections.abc import Callable, Hashable, Mapping, Sequence
+from types import SimpleNamespace
 from typing import Any, Protocol, TypeVar
 
 from mm_drake.codegen.compiled import Compiled, RebindCompiled
@@ -144,6 +146,30 @@ def Rebind(fn: Callable[..., Any], vectors: Mapping[str, Sequence[float]]) -> Ca
     return rebound if fn is python else RebindCompiled(fn, rebound, values)
 
 
+def _IsCode(value):
+    """Functions, classes, modules, and namespaces of functions (a scalar kind): code, which
+    the source records, not numbers it folds."""
+    if isinstance(value, (types.FunctionType, types.BuiltinFunctionType, type, types.ModuleType)):
+        return True
+    return isinstance(value, SimpleNamespace) and all(
+        callable(v) or isinstance(v, str) for v in vars(value).values())
+
+
+def _CheckClosure(name, implementation, owner, given):
+    """Refuses an implementation that closes over an object the key does not account for (it
+    could fold numbers of it into code shared by other values of them)."""
+    known = [owner, *given]
+    cells = implementation.__closure__ or ()
+    for variable, cell in zip(implementation.__code__.co_freevars, cells):
+        value = cell.cell_contents
+        if _IsCode(value) or any(value is k for k in known):
+            continue
+        raise ValueError(
+            f"{name}: the implementation reads {variable!r} (a {type(value).__name__}), which "
+            "generated code is not keyed by: pass it in given (with a code_structure) or as a "
+            "parametrized object")
+
+
 def Generated(owner: object, name: str, implementation: Callable, inputs: dict, *,
               given: Sequence[object] = (), parametrized: Mapping[str, Parametrized] | None = None,
               bindings: dict | None = None, doc: str = "") -> Callable:
@@ -158,7 +184,8 @@ def Generated(owner: object, name: str, implementation: Callable, inputs: dict, 
             parameters (``WithParameters``).
         given: the other objects the implementation reads (dynamics, limits, ...; see
             :func:`CodeStructure`); their structure is part of the key. Whatever the
-            implementation closes over must be the owner, one of these, or code (functions).
+            implementation closes over must be the owner, one of these, or code (functions,
+            classes, modules): anything else is refused.
         parametrized: vector name -> a :class:`Parametrized` object; its ``parameters`` are a
             bound vector of that name (``Tape.BoundVector``): numbers of the function, not of
             its code.
@@ -167,8 +194,12 @@ def Generated(owner: object, name: str, implementation: Callable, inputs: dict, 
         The generated function, taking ``inputs``' arguments, bound to the objects' parameters:
         for other parameters of the same structure, the same code (the traced function
         :func:`Rebind`-ed: no tracing, no compiling).
+
+    Raises:
+        ValueError: an implementation that closes over an object the key does not account for.
     """
     parametrized = dict(parametrized or {})
+    _CheckClosure(name, implementation, owner, given)
     key = (name, implementation.__module__, implementation.__qualname__,
            tuple(CodeStructure(g) for g in given),
            tuple((arg, CodeStructure(obj), len(obj.parameters))
