@@ -185,15 +185,10 @@ def _Vee(W):
     return np.array([W[2, 1] - W[1, 2], W[0, 2] - W[2, 0], W[1, 0] - W[0, 1]]) / 2.0
 
 
-def AutoDiffJacobian(model: MobileManipulatorModel, q: npt.ArrayLike,
-                     frame: int | str = "E") -> np.ndarray:
-    """The geometric Jacobian by differentiating FK with AutoDiffXd: translational rows are
-    ∂p/∂q; column i of the rotational rows is vee((∂R/∂q_i) Rᵀ)."""
-    q_ad = InitializeAutoDiff(np.asarray(q, dtype=float)).reshape(-1)
-    X = model.CalcFramePose(q_ad, frame)
+def _JacobianOfPose(X, n):
+    """The geometric Jacobian (6 x n) from a pose of AutoDiffXd scalars (derivatives w.r.t. q)."""
     p = X.translation()
     R = X.rotation().matrix()
-    n = len(q)
     Jv = ExtractGradient(p)
     R_val = ExtractValue(R)
     dR = np.array([[r.derivatives() if r.derivatives().size else np.zeros(n) for r in row]
@@ -202,15 +197,32 @@ def AutoDiffJacobian(model: MobileManipulatorModel, q: npt.ArrayLike,
     return np.vstack([Jw, Jv])
 
 
+def AutoDiffJacobian(model: MobileManipulatorModel, q: npt.ArrayLike,
+                     frame: int | str = "E") -> np.ndarray:
+    """The geometric Jacobian by differentiating FK with AutoDiffXd: translational rows are
+    ∂p/∂q; column i of the rotational rows is vee((∂R/∂q_i) Rᵀ)."""
+    q_ad = InitializeAutoDiff(np.asarray(q, dtype=float)).reshape(-1)
+    return _JacobianOfPose(model.CalcFramePose(q_ad, frame), len(q))
+
+
+def _CheckedFrames(model):
+    """The frames the Jacobian checks cover, {1}…{n} and E, and their indices in
+    ``CalcFramePoses`` (one FK evaluation gives every frame's pose)."""
+    frames = list(range(1, model.chain.num_joints() + 1)) + ["E"]
+    return frames, [model.chain.FrameIndex(frame) for frame in frames]
+
+
 def CheckJacobianAgainstAutoDiff(model: MobileManipulatorModel, num: int = 200,
                                  seed: int = 0) -> CheckResult:
-    """J (geometric method) = AutoDiffXd derivative of FK, every frame {1}…{n} and E."""
-    frames = list(range(1, model.chain.num_joints() + 1)) + ["E"]
+    """J (geometric method) = AutoDiffXd derivative of FK (:func:`AutoDiffJacobian`), every
+    frame {1}…{n} and E."""
+    frames, indices = _CheckedFrames(model)
     err = 0.0
     for q in RandomConfigurations(model, num, seed):
-        for frame in frames:
+        poses = model.CalcFramePoses(InitializeAutoDiff(q).reshape(-1))
+        for frame, index in zip(frames, indices):
             err = max(err, np.max(np.abs(model.CalcJacobian(q, frame)
-                                         - AutoDiffJacobian(model, q, frame))))
+                                         - _JacobianOfPose(poses[index], len(q)))))
     return CheckResult("J = AutoDiffXd d(FK)/dq, all frames", err, TOL_EXACT,
                        num * len(frames), "Drake AutoDiffXd")
 
@@ -218,24 +230,24 @@ def CheckJacobianAgainstAutoDiff(model: MobileManipulatorModel, num: int = 200,
 def CheckJacobianAgainstFiniteDifferences(model: MobileManipulatorModel, num: int = 100,
                                           seed: int = 2) -> CheckResult:
     """J = central finite differences of FK (translation; rotation via ΔR Rᵀ), all frames."""
-    frames = list(range(1, model.chain.num_joints() + 1)) + ["E"]
+    frames, indices = _CheckedFrames(model)
     n = model.num_positions()
     h = _FD_STEP
     err = 0.0
     for q in RandomConfigurations(model, num, seed):
-        for frame in frames:
-            J = model.CalcJacobian(q, frame)
-            X = model.CalcFramePose(q, frame)
-            R = X.rotation().matrix()
-            for i in range(n):
-                dq = np.zeros(n)
-                dq[i] = h
-                Xp = model.CalcFramePose(q + dq, frame)
-                Xm = model.CalcFramePose(q - dq, frame)
+        poses = model.CalcFramePoses(q)
+        J = [model.CalcJacobian(q, frame) for frame in frames]
+        for i in range(n):
+            dq = np.zeros(n)
+            dq[i] = h
+            plus, minus = model.CalcFramePoses(q + dq), model.CalcFramePoses(q - dq)
+            for k, index in enumerate(indices):
+                R = poses[index].rotation().matrix()
+                Xp, Xm = plus[index], minus[index]
                 dp = (Xp.translation() - Xm.translation()) / (2 * h)
                 dR = (Xp.rotation().matrix() - Xm.rotation().matrix()) / (2 * h)
                 col = np.concatenate([_Vee(dR @ R.T), dp])
-                err = max(err, np.max(np.abs(col - J[:, i])))
+                err = max(err, np.max(np.abs(col - J[k][:, i])))
     return CheckResult("J = central finite differences, all frames", err, TOL_FD,
                        num * len(frames), f"central differences, h = {h:g}")
 
