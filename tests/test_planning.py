@@ -181,9 +181,11 @@ def test_cartbot_plan_joint_limits_efforts_speeds(cartbot, cartbot_urdf, cartbot
     ia = [cartbot.model.actuator_velocity_names().index(j + "dot") for j in arm]
     _, X, U = _Everywhere(plan)
     assert np.all(X[:, iq] >= lower) and np.all(X[:, iq] <= upper)
-    # The elbow's limit binds (joint_limit_margin 1e-3 inside it).
+    # The elbow's limit binds: the motion comes within 1e-4 of the bound the program keeps
+    # (joint_limit_margin inside the limit; the row that binds may be an inner Bézier control
+    # point, which the cubic approaches without touching: measured 1.6e-5 rad short).
     assert lower[1] == -ELBOW_LIMIT
-    assert np.min(plan.q[:, iq[1]]) <= lower[1] + plan.options.joint_limit_margin + KNOT_TOL
+    assert np.min(X[:, iq[1]]) <= lower[1] + plan.options.joint_limit_margin + 1e-4
     assert np.all(np.abs(X[:, n + np.array(ia)]) <= velocity)
     assert np.all(np.abs(U[:, ia]) <= effort * (1 + KNOT_TOL))
     # Minimum time drives the arm at its speed limit (less the margin): the rows are active.
