@@ -136,6 +136,9 @@ def test_rate_solves_and_torques(tiago, mpc_run):
     assert math.isclose(summary.achieved_rate, options.rate, rel_tol=1e-9)
     assert summary.median_solve_time > 0.0 and summary.max_solve_time >= \
         summary.median_solve_time
+    assert 0.0 < summary.median_cpu_time <= summary.max_cpu_time
+    np.testing.assert_allclose(summary.median_solve_time,
+                               np.median(records["solve_time"][:, 0]), rtol=0, atol=0)
     # Every torque keeps the effort limits, and a solved step's is eq. 9 at the measured state
     # for the planned a0 (knot 0 is the measured state: the limits hold exactly there).
     dynamics = tiago.MakeDynamics()
@@ -243,6 +246,8 @@ def test_bad_arguments(tiago):
         SimulateMpc(loop, 0.05, q0=[math.nan] * tiago.model.num_positions())
     with pytest.raises(ValueError, match="duration must be > 0"):
         SimulateMpc(loop, 0.0, q0=TIAGO_EXAMPLE.q0)
+    with pytest.raises(ValueError, match="unknown integrator 'rk45'"):
+        SimulateMpc(loop, 0.05, q0=TIAGO_EXAMPLE.q0, integrator="rk45")
 
 
 def test_bad_ports(tiago):

@@ -364,9 +364,10 @@ class MpcStep:
     """One step's result: τ (m) to hold, a (N × m) the planned accelerations (the next step's
     nominal), the knots' states (q: (N + 1) × n, η: (N + 1) × m) of the linearized plan, the
     status (``"solved"``, ``"relaxed"``, ``"fallback"``), DAQP's iterations, the QP's and the
-    whole step's wall time [s], the clearance at knot 0 [m] (inf: nothing within the influence
-    distance), the largest slack [m], the goal's errors at knot 0 (position [m], rotation
-    [rad])."""
+    whole step's wall time [s], the step's CPU time (this thread's: what the step costs without
+    the other processes sharing the machine) [s], the clearance at knot 0 [m] (inf: nothing
+    within the influence distance), the largest slack [m], the goal's errors at knot 0
+    (position [m], rotation [rad])."""
 
     tau: np.ndarray
     a: np.ndarray
@@ -376,6 +377,7 @@ class MpcStep:
     iterations: int
     qp_time: float
     step_time: float
+    cpu_time: float
     clearance: float
     slack: float
     position_error: float
@@ -751,7 +753,7 @@ class RecedingHorizonQp:
         """One control step from the measured (q0, η0): ``nominal`` (N × m) the accelerations
         the linearization is taken along (the previous plan, shifted), ``obstacles`` the
         ``obstacles`` port's values (7 per moving obstacle)."""
-        start = time.perf_counter()
+        start, cpu_start = time.perf_counter(), time.thread_time()
         options = self.options
         n, m, N, dt = self.n, self.m, self.N, self.dt
         Z = N * m
@@ -898,7 +900,8 @@ class RecedingHorizonQp:
         e0 = E[0]
         lengths = self._length_rows
         return MpcStep(tau, a, Q, H, status, int(iterations), float(qp_time),
-                       time.perf_counter() - start, clearance, slack_max,
+                       time.perf_counter() - start, time.thread_time() - cpu_start,
+                       clearance, slack_max,
                        float(np.linalg.norm(e0[lengths])), float(np.linalg.norm(e0[~lengths])))
 
 
@@ -927,8 +930,8 @@ class RecedingHorizonController(LeafSystem):
     ``plan`` is the last plan's accelerations (N × m, by knot) and the time it started: the
     next step's nominal. Record fields (:attr:`record_layout`): ``t``, ``x`` (the measured
     [q; η]), ``tau``, ``etadot`` (a₀), ``status`` (:data:`MPC_STATUS_CODES`), ``iterations``,
-    ``solve_time`` (the step's wall time [s]), ``qp_time``, ``clearance`` [m],
-    ``slack`` [m], ``position_error`` [m], ``rotation_error`` [rad].
+    ``solve_time`` (the step's wall time [s]), ``cpu_time`` (its CPU time [s]), ``qp_time``,
+    ``clearance`` [m], ``slack`` [m], ``position_error`` [m], ``rotation_error`` [rad].
     """
 
     def __init__(self, robot: Robot, goal: EndEffectorGoal | BaseGoal, *,
@@ -944,7 +947,7 @@ class RecedingHorizonController(LeafSystem):
         self._n, self._m, self._N = n, m, N
         self._layout = RecordLayout.Make([
             ("t", 1), ("x", n + m), ("tau", m), ("etadot", m), ("status", 1), ("iterations", 1),
-            ("solve_time", 1), ("qp_time", 1), ("clearance", 1), ("slack", 1),
+            ("solve_time", 1), ("cpu_time", 1), ("qp_time", 1), ("clearance", 1), ("slack", 1),
             ("position_error", 1), ("rotation_error", 1)])
         self._slices = {name: slice(start, start + size)
                         for name, start, size in self._layout.fields}
@@ -1025,6 +1028,7 @@ class RecedingHorizonController(LeafSystem):
         out[s["tau"]], out[s["etadot"]] = step.tau, step.a[0]
         out[s["status"]] = MPC_STATUS_CODES[step.status]
         out[s["iterations"]], out[s["solve_time"]] = step.iterations, step.step_time
+        out[s["cpu_time"]] = step.cpu_time
         out[s["qp_time"]], out[s["clearance"]] = step.qp_time, step.clearance
         out[s["slack"]] = step.slack
         out[s["position_error"]] = step.position_error
@@ -1089,17 +1093,22 @@ def BuildMpcClosedLoop(robot: Robot, goal: EndEffectorGoal | BaseGoal, *,
 class MpcSummary:
     """The MPC's rate and solve times over a run: ``solves``, the target ``rate`` [Hz], the
     achieved rate in simulated time (solves per simulated second: one at each multiple of the
-    period in [0, duration)), the steps' wall times [s] (median, max), the sustainable rate
-    1 / median [Hz] against the target (``real_time_ratio`` = target period / median wall
-    time: > 1 keeps up), the fraction of steps within the period, and the counts by status."""
+    period in [0, duration)), the steps' wall times [s] (median, max) and CPU times (median,
+    max: the step's cost without the machine's other processes), the QP's median wall time,
+    ``real_time_ratio`` = period / median wall time and ``cpu_ratio`` = period / median CPU
+    time (> 1: the target rate is sustainable in real time), the fraction of steps within the
+    period (wall time), and the counts by status."""
 
     solves: int
     rate: float
     achieved_rate: float
     median_solve_time: float
     max_solve_time: float
+    median_cpu_time: float
+    max_cpu_time: float
     median_qp_time: float
     real_time_ratio: float
+    cpu_ratio: float
     within_period: float
     status_counts: dict = field(default_factory=dict)
 
@@ -1108,22 +1117,27 @@ class MpcSummary:
         return (f"MPC: {self.solves} solves at {self.achieved_rate:.4g} Hz of simulated time "
                 f"(target {self.rate:.4g} Hz); step wall time median "
                 f"{1e3 * self.median_solve_time:.3g} ms, max {1e3 * self.max_solve_time:.3g} ms "
-                f"(QP median {1e3 * self.median_qp_time:.3g} ms): sustainable "
-                f"{1.0 / self.median_solve_time:.4g} Hz = {self.real_time_ratio:.3g} x the target; "
-                f"{100 * self.within_period:.1f} % of steps within the period; {counts}")
+                f"(QP median {1e3 * self.median_qp_time:.3g} ms), CPU time median "
+                f"{1e3 * self.median_cpu_time:.3g} ms, max {1e3 * self.max_cpu_time:.3g} ms: "
+                f"sustainable {1.0 / self.median_solve_time:.4g} Hz by wall time "
+                f"({self.real_time_ratio:.3g} x the target), {1.0 / self.median_cpu_time:.4g} Hz "
+                f"by CPU time ({self.cpu_ratio:.3g} x); {100 * self.within_period:.1f} % of "
+                f"steps within the period; {counts}")
 
 
 def SummarizeMpc(records: dict, options: MpcOptions, duration: float) -> MpcSummary:
     """The :class:`MpcSummary` of a run's records (``ReadRecords`` of the ``record`` log)."""
     t = np.asarray(records["t"])
     wall = np.asarray(records["solve_time"])[:, 0]
+    cpu = np.asarray(records["cpu_time"])[:, 0]
     qp = np.asarray(records["qp_time"])[:, 0]
     status = np.asarray(records["status"])[:, 0].astype(int)
     names = {v: k for k, v in MPC_STATUS_CODES.items()}
     counts = {names[c]: int(np.sum(status == c)) for c in sorted(set(status.tolist()))}
-    median = float(np.median(wall))
-    return MpcSummary(len(t), options.rate, len(t) / duration, median,
-                      float(np.max(wall)), float(np.median(qp)), options.period / median,
+    median, median_cpu = float(np.median(wall)), float(np.median(cpu))
+    return MpcSummary(len(t), options.rate, len(t) / duration, median, float(np.max(wall)),
+                      median_cpu, float(np.max(cpu)), float(np.median(qp)),
+                      options.period / median, options.period / median_cpu,
                       float(np.mean(wall <= options.period)), counts)
 
 
@@ -1148,7 +1162,11 @@ def SimulateMpc(loop: MpcClosedLoop, duration: float, *, q0: npt.ArrayLike,
                 eta0: npt.ArrayLike | None = None, integrator: str = "runge_kutta3",
                 accuracy: float = 1e-6) -> MpcRun:
     """Runs ``loop`` for ``duration`` s from (q0, η0) with Drake's ``Simulator``."""
-    from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
+    from pydrake.systems.analysis import (
+        GetIntegrationSchemes,
+        ResetIntegratorFromFlags,
+        Simulator,
+    )
 
     duration = Positive("duration", duration, "s", owner="SimulateMpc")
     model = loop.plant.robot.model
@@ -1158,6 +1176,9 @@ def SimulateMpc(loop: MpcClosedLoop, duration: float, *, q0: npt.ArrayLike,
                                                          model.actuator_velocity_names(),
                                                          owner="SimulateMpc")
     accuracy = Positive("accuracy", accuracy, owner="SimulateMpc")
+    if integrator not in GetIntegrationSchemes():
+        raise ValueError(f"SimulateMpc: unknown integrator {integrator!r}; Drake's schemes are "
+                         f"{GetIntegrationSchemes()}")
     simulator = Simulator(loop.diagram)
     context = simulator.get_mutable_context()
     loop.plant.SetStateInContext(loop.plant.GetMyMutableContextFromRoot(context), q0, eta0)
