@@ -681,3 +681,37 @@ def test_constraint_gradients_are_their_values_derivatives(cartbot, cartbot_plan
     assert seen >= {("dynamics", interval), ("distances", interval), ("friction", interval),
                     ("friction", knot), ("control_points", 1 + knot),
                     ("goal", cartbot.model.num_positions())}
+
+
+# ---- the kinematic variant -------------------------------------------------------------------
+def test_kinematic_minimum_time_under_acceleration_limits(pioneer, pioneer_goal,
+                                                          pioneer_limits):
+    """With |η̇_j| <= a_j the kinematic minimum time is defined: the plan ends well above
+    min_duration, on its acceleration bound; its η̇(t) is linear between knots (the cubic's
+    η is quadratic there and meets the input at both knots and the midpoint), so the bound
+    holds everywhere; its τ are eq. 9's at the knots."""
+    from mm_drake.planning import PlanKinematicTrajectory
+
+    a = np.array([1.0, 4.0, 10.0, 10.0])
+    plan = PlanKinematicTrajectory(pioneer, Q0, pioneer_goal, options=PlanOptions(
+        knots=10, acceleration_limits=tuple(a), limits=pioneer_limits))
+    assert plan.duration > 5 * plan.options.min_duration
+    n = pioneer.model.num_positions()
+    spline, hold = plan.StateTrajectory(), plan.TorqueTrajectory()
+    times, _, _ = plan.Sample(7)
+    etadot = np.array([spline.EvalDerivative(t, 1)[n:, 0] for t in times])
+    linear = np.array([np.interp(t, plan.times, plan.etadot[:, j]) for t in times
+                       for j in range(len(a))]).reshape(len(times), -1)
+    # Linear to the collocation's tolerance: the rows are h (ẋ_c − f_c), kept to 1e-6.
+    h = plan.times[1]
+    np.testing.assert_allclose(etadot, linear, rtol=0, atol=KNOT_TOL / h)
+    assert np.all(np.abs(etadot) <= a * (1 + KNOT_TOL))
+    assert np.max(np.abs(plan.etadot) / a) >= 1 - 1e-3
+    assert np.all(np.abs(plan.eta[:, 1:]) <= np.array(pioneer_limits.velocity)[1:])
+    # τ: eq. 9 at the knots (a check of the efforts the motion would take, not a kept limit).
+    dynamics = pioneer.MakeDynamics()
+    assert plan.tau_source == "inverse_dynamics"
+    for k in range(plan.num_knots):
+        np.testing.assert_allclose(plan.tau[k], dynamics.CalcInverseDynamicsTorque(
+            plan.q[k], plan.eta[k], plan.etadot[k]), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(hold.value(plan.times[3])[:, 0], plan.tau[3], atol=1e-12)
