@@ -323,6 +323,11 @@ class TaskSpaceLaw:
             right inverse (see the module docstring), in the order of the law's actuator
             velocities.
 
+    Attributes:
+        structure: the :class:`LawStructure`, what shapes the law's generated code.
+        parameters: its numbers as one tuple of floats (names: :meth:`ParameterNames`), the
+            generated code's run-time parameters.
+
     Raises:
         ValueError: bad gains or options.
     """
