@@ -28,7 +28,7 @@ from mm_drake.robots import Tiago
 from mm_drake.scenarios.tiago_example import TIAGO_EXAMPLE
 from mm_drake.scene import Cylinder, DistanceQuery, RobotCollisionGeometry, Scene
 
-DURATION = 5.0  # s of simulated time
+DURATION = 6.0  # s of simulated time
 APPEARS = 0.6  # s: the pole appears then, 0.6 m ahead of the base's front
 POLE_XY = (0.9, -0.35)  # m: on the straight route the base would overlap it by ~2 cm
 REQUIRED_CLEARANCE = 0.05  # m, checked at every logged step
@@ -37,9 +37,9 @@ REQUIRED_CLEARANCE = 0.05  # m, checked at every logged step
 # them, the linearization of d along the plan, and the first knot's state after a sudden
 # appearance.
 MPC_DISTANCE = 0.08
-GOAL_TIME = 4.5  # s: from then on the gripper is within the tolerances below
-POSITION_TOLERANCE = 0.03  # m
-ROTATION_TOLERANCE = 0.03  # rad
+GOAL_TIME = 4.5  # s: from then on (to DURATION) the gripper stays within the tolerances below
+POSITION_TOLERANCE = 0.01  # m
+ROTATION_TOLERANCE = 0.01  # rad
 
 
 @pytest.fixture(scope="module")

@@ -180,7 +180,7 @@ class MpcOptions:
     rotation_weight: float = 1000.0
     terminal_weight: float = 10.0
     acceleration_weight: float = 0.1
-    speed_weight: float = 0.1
+    speed_weight: float = 1.0
     posture_weight: float = 0.01
     acceleration_limits: float | tuple = 1.0
     efforts: bool = True

@@ -1,0 +1,160 @@
+"""What planning and replanning cost: PlanTrajectory's solves, cold and warm-started, and the
+MPC's achieved rate against its target.
+
+Prints
+
+- for the planning problems ``pioneer`` (the paper's robot at the wheel level, minimum time on
+  the reduced dynamics, eq. 8) and ``tiago_box`` (TIAGo around a box, minimum time on the
+  kinematic model; ``mm_drake.scenarios.planning_problem``): the knots and the nonlinear
+  program's variables, the wall time of a cold solve (the planner's own guess: for the reduced
+  dynamics a kinematic plan first) and of a solve warm-started from that solution
+  (``initial_guess=plan``), and their ratio;
+- for the MPC (``mm_drake.planning.mpc``) on TIAGo driving its gripper 1.2 m forward, with a
+  pole appearing beside its path (the run of ``tests/test_mpc.py``), with a pole crossing its
+  path and with no obstacle: the solves per simulated second against the target rate, the
+  step's wall time (median, max) against the period 1 / rate as a ratio (< 1: the step fits
+  in its period, the rate is sustainable in real time), the QP's share, the closest approach
+  and the goal's error after 5 s; and one step split into its parts (the rollout and its
+  linearization, the goal's rows, the distance queries, DAQP warm and cold).
+
+Ratios are against the baseline measured in the same run (these machines are shared: absolute
+times vary by 2x from run to run, ratios much less).
+
+Run: ``.venv/bin/python benchmarks/bench_planning.py [--skip-plans]``.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.trajectories import PiecewisePolynomial
+from timing import PerCall
+
+from mm_drake.dynamics.limits import ActuatorLimits
+from mm_drake.planning import EndEffectorGoal
+from mm_drake.planning.mpc import (
+    BuildMpcClosedLoop,
+    MovingObstacle,
+    MpcOptions,
+    RecedingHorizonQp,
+    SimulateMpc,
+)
+from mm_drake.planning.transcription import GoalRows
+from mm_drake.robots import Tiago
+from mm_drake.scenarios.planning_problem import PlanningProblemNamed
+from mm_drake.scenarios.tiago_example import TIAGO_EXAMPLE
+from mm_drake.scene import Cylinder
+
+
+def Plans() -> None:
+    print("PlanTrajectory, cold (the planner's guess) and warm-started (initial_guess = the "
+          "cold solution):")
+    for name in ("pioneer", "tiago_box"):
+        problem = PlanningProblemNamed(name)
+        robot = problem.MakeRobot()
+        options = problem.Options()
+        model = robot.model
+        n, m = model.num_positions(), model.num_actuators()
+        variables = 1 + options.knots * (n + 2 * m)
+        start = time.perf_counter()
+        cold = problem.Solve(robot)
+        cold_s = time.perf_counter() - start
+        start = time.perf_counter()
+        warm = problem.Solve(robot, initial_guess=cold)
+        warm_s = time.perf_counter() - start
+        print(f"  {name:10s} {options.dynamics:9s} {options.knots} knots, {variables} variables: "
+              f"cold {cold_s:7.2f} s (T = {cold.duration:.3f} s, {cold.attempts[-1].solver}), "
+              f"warm {warm_s:7.2f} s (T = {warm.duration:.3f} s): warm/cold = "
+              f"{warm_s / cold_s:.2f}")
+
+
+def _Tiago():
+    robot = Tiago()
+    lim = robot.ActuatorLimits()
+    limits = ActuatorLimits(lim.names, lim.effort, (1.0, 1.0) + tuple(lim.velocity[2:]))
+    q0 = np.array(TIAGO_EXAMPLE.q0)
+    X0 = robot.model.CalcEndEffectorPose(q0)
+    goal = EndEffectorGoal(target=RigidTransform(RotationMatrix(X0.rotation().matrix()),
+                                                 np.array(X0.translation()) + [1.2, 0.0, 0.0]))
+    options = MpcOptions(limits=limits, acceleration_limits=(1.0, 1.0) + (2.0,) * 8,
+                         minimum_distance=0.08)
+    return robot, q0, goal, options
+
+
+POLE = Cylinder("pole", radius=0.1, length=1.6, xyz=(0.0, 0.0, 0.8))
+
+
+def Mpc() -> None:
+    robot, q0, goal, options = _Tiago()
+    print(f"MPC on TIAGo: target {options.rate:g} Hz (period {1e3 * options.period:g} ms), "
+          f"horizon {options.horizon:g} s in {options.intervals} intervals, distances every "
+          f"{options.distance_stride} knots, DAQP:")
+    still = PiecewisePolynomial.ZeroOrderHold([0.0, 10.0], np.array([[0.9, 0.9],
+                                                                     [-0.35, -0.35], [0, 0]]))
+    # A pole crossing the path 1.5 m ahead from the left at 0.8 m/s.
+    crossing = PiecewisePolynomial.FirstOrderHold([0.0, 10.0], np.array([[1.5, 1.5],
+                                                                         [1.5, -6.5], [0, 0]]))
+    cases = (("pole appearing at 0.6 s", [MovingObstacle(POLE, still, appears=0.6)]),
+             ("pole crossing at 0.8 m/s", [MovingObstacle(POLE, crossing)]),
+             ("no obstacle", []))
+    rows = GoalRows(robot.model, goal)
+    for label, moving in cases:
+        loop = BuildMpcClosedLoop(robot, goal, options=options, moving_obstacles=moving,
+                                  posture=q0)
+        run = SimulateMpc(loop, 5.0, q0=q0)
+        s = run.summary
+        error = rows.Error(run.q[-1])
+        clearance = float(np.min(run.records["clearance"]))
+        print(f"  {label}: {s.Words()}")
+        print(f"    step/period = {s.median_solve_time / options.period:.2f} (median wall), "
+              f"{s.max_solve_time / options.period:.2f} (max wall), "
+              f"{s.median_cpu_time / options.period:.2f} (median CPU); QP/step = "
+              f"{s.median_qp_time / s.median_solve_time:.2f}; closest approach at the solves "
+              f"{clearance:.4f} m (MPC d_min {options.minimum_distance} m); goal error at 5 s "
+              f"{np.linalg.norm(error[:3]):.4f} m, {np.linalg.norm(error[3:]):.4f} rad")
+    # One step's parts, at a state with the pole 0.25 m from the arm.
+    problem = RecedingHorizonQp(robot, goal, options=options, moving_obstacles=[POLE],
+                                posture=q0)
+    ws = problem.CreateWorkspace()
+    eta = np.zeros(problem.m)
+    eta[0] = 0.5
+    obstacles = np.array([1.0, 0.3, 0.0, 0.0, 0.0, 0.0, 1.0])
+    step = problem.Solve(ws, q0, eta, np.zeros((problem.N, problem.m)), obstacles)
+    for _ in range(5):
+        step = problem.Solve(ws, q0, eta, step.a, obstacles)
+    a = step.a
+    Q, H, _, _ = problem.Rollout(q0, eta, a)
+    whole = PerCall(lambda: problem.Solve(ws, q0, eta, a, obstacles), repeats=5, number=20)
+    parts = {
+        "rollout + linearization": PerCall(lambda: problem.Rollout(q0, eta, a), 5, 20),
+        "goal rows (N + 1 knots)": PerCall(lambda: problem.GoalErrors(Q), 5, 20),
+        "distances (one knot)": PerCall(lambda: problem.DistanceRows(ws, Q[2], 0.2,
+                                                                     obstacles), 5, 20),
+        "effort rows (knot 0)": PerCall(lambda: problem.TorqueRows(ws, q0, eta), 5, 20),
+    }
+    print(f"  one step near the pole: {whole / 1e3:.2f} ms = "
+          f"{whole * 1e-6 / options.period:.2f} x the period; parts:")
+    for name, us in parts.items():
+        print(f"    {name:26s} {us / 1e3:7.3f} ms  ({us / whole:.2f} of the step)")
+    warm = []
+    for _ in range(20):
+        warm.append(problem.Solve(ws, q0, eta, a, obstacles).qp_time)
+    cold = []
+    for _ in range(20):
+        ws.solver = problem.MakeSolver()
+        cold.append(problem.Solve(ws, q0, eta, a, obstacles).qp_time)
+    print(f"    DAQP warm-started {1e3 * np.median(warm):.3f} ms, cold "
+          f"{1e3 * np.median(cold):.3f} ms: cold/warm = "
+          f"{np.median(cold) / np.median(warm):.2f} ({problem.num_variables} variables, "
+          f"{problem.num_rows} rows)")
+
+
+if __name__ == "__main__":
+    start = time.perf_counter()
+    if "--skip-plans" not in sys.argv:
+        Plans()
+    Mpc()
+    print(f"(benchmark wall time {time.perf_counter() - start:.0f} s)")
