@@ -794,8 +794,9 @@ def CheckClosedLoop(robot: Robot, duration: float = 6.0,
     e0, ed0 = _InitialError(model, trajectory, q0, eta0)
     limited = HasJointLimits(robot)
     dynamics = robot.MakeDynamics()
-    closed_loop = BuildClosedLoop(robot, trajectory, kp, kd,
-                                  plant_dynamics=plant_dynamics or dynamics,
+    if plant_dynamics is None:
+        plant_dynamics = dynamics
+    closed_loop = BuildClosedLoop(robot, trajectory, kp, kd, plant_dynamics=plant_dynamics,
                                   controller_dynamics=dynamics,
                                   null_space="joint_limits" if limited else "manipulability")
     result = Simulate(closed_loop, duration, q0=q0, eta0=eta0, integrator=CHECK_INTEGRATOR,
