@@ -20,7 +20,8 @@ Prints
 Ratios are against the baseline measured in the same run (these machines are shared: absolute
 times vary by 2x from run to run, ratios much less).
 
-Run: ``.venv/bin/python benchmarks/bench_planning.py [--skip-plans]``.
+Run: ``.venv/bin/python benchmarks/bench_planning.py [--skip-plans | --plans pioneer,...]``
+(TIAGo's plans take minutes: ``--plans pioneer`` or ``--skip-plans`` for a quick run).
 """
 
 from __future__ import annotations
@@ -49,10 +50,10 @@ from mm_drake.scenarios.tiago_example import TIAGO_EXAMPLE
 from mm_drake.scene import Cylinder
 
 
-def Plans() -> None:
+def Plans(names: list[str]) -> None:
     print("PlanTrajectory, cold (the planner's guess) and warm-started (initial_guess = the "
-          "cold solution):")
-    for name in ("pioneer", "tiago_box"):
+          "cold solution):", flush=True)
+    for name in names:
         problem = PlanningProblemNamed(name)
         robot = problem.MakeRobot()
         options = problem.Options()
@@ -68,7 +69,7 @@ def Plans() -> None:
         print(f"  {name:10s} {options.dynamics:9s} {options.knots} knots, {variables} variables: "
               f"cold {cold_s:7.2f} s (T = {cold.duration:.3f} s, {cold.attempts[-1].solver}), "
               f"warm {warm_s:7.2f} s (T = {warm.duration:.3f} s): warm/cold = "
-              f"{warm_s / cold_s:.2f}")
+              f"{warm_s / cold_s:.2f}", flush=True)
 
 
 def _Tiago():
@@ -155,6 +156,9 @@ def Mpc() -> None:
 if __name__ == "__main__":
     start = time.perf_counter()
     if "--skip-plans" not in sys.argv:
-        Plans()
+        names = ["pioneer", "tiago_box"]
+        if "--plans" in sys.argv:
+            names = sys.argv[sys.argv.index("--plans") + 1].split(",")
+        Plans(names)
     Mpc()
     print(f"(benchmark wall time {time.perf_counter() - start:.0f} s)")

@@ -281,3 +281,35 @@ def test_bad_ports(tiago):
     context = Initialize(x, far)
     record = controller.record_layout.Split(controller.GetOutputPort("record").Eval(context))
     assert np.all(np.isfinite(record["tau"])) and record["status"][0] == 0
+
+
+def test_moving_obstacle_states():
+    from pydrake.systems.analysis import Simulator
+
+    from mm_drake.planning.mpc import MovingObstacleSource
+
+    # A pole crossing at (0, -0.8, 0.1) m/s from t = 0 to 10 s, present from 1 s to 4 s.
+    line = PiecewisePolynomial.FirstOrderHold([0.0, 10.0], np.array([[1.5, 1.5], [1.5, -6.5],
+                                                                     [0.0, 1.0]]))
+    pole = MovingObstacle(POLE, line, appears=1.0, vanishes=4.0)
+    np.testing.assert_allclose(pole.State(2.0), [1.5, -0.1, 0.2, 0.0, -0.8, 0.1, 1.0],
+                               rtol=0, atol=1e-12)
+    assert pole.State(0.5)[6] == 0.0 and pole.State(4.0)[6] == 0.0
+    # Held outside the trajectory's span, at rest.
+    np.testing.assert_allclose(pole.State(12.0)[:6], [1.5, -6.5, 1.0, 0, 0, 0], rtol=0,
+                               atol=1e-12)
+    placed = pole.PoseInWorld(2.0)
+    assert placed.xyz == pytest.approx((1.5, -0.1, 0.8), abs=1e-12)
+    assert placed.rpy == pytest.approx((0.0, 0.0, 0.2), abs=1e-12)
+    source = MovingObstacleSource([pole, MovingObstacle(POLE, line)])
+    context = source.CreateDefaultContext()
+    context.SetTime(2.0)
+    simulator = Simulator(source, context)
+    simulator.Initialize()
+    value = source.GetOutputPort("obstacles").Eval(context)
+    np.testing.assert_array_equal(value[:7], pole.State(2.0))
+    assert value[13] == 1.0
+    with pytest.raises(ValueError, match="with a trajectory"):
+        MovingObstacleSource([MovingObstacle(POLE)])
+    with pytest.raises(ValueError, match="must be before vanishes"):
+        MovingObstacle(POLE, line, appears=3.0, vanishes=2.0)
