@@ -539,8 +539,9 @@ def BuildParser() -> argparse.ArgumentParser:
                         "(its task posture as r_d(t)); writes <out>/track/: scenario.yaml "
                         "(replay: mm-drake simulate --scenario), logs, figures, summary.json")
     p.add_argument("--controller", default=None, choices=["analytic", "qp"],
-                   help="the tracking controller (default: <qp with the plan's scene if it has "
-                        "one, else analytic>)")
+                   help="the tracking controller, critically damped at omega_n = "
+                        f"{TRACK_NATURAL_FREQUENCY:g} rad/s (default: <qp with the plan's scene "
+                        "if it has one, else analytic>)")
     p.add_argument("--settle", type=_NonNegativeFloat, default=1.0,
                    help="simulated time after the plan's end, s (default: %(default)s)")
     return parser
@@ -1452,6 +1453,11 @@ def _CmdTeleop(args: argparse.Namespace) -> int:
     return 0
 
 
+#: ``plan --track``'s gains: ω_n [rad/s] of K_p = ω_n² I, K_d = 2 ω_n I (the plan starts on
+#: its path, so the gains act only on what the plan's own rates leave; stiffer than the runs'
+#: 2 rad/s, as a plan at its limits leaves no time to catch up). The null space is the
+#: scenario's default: no null-space term follows the plan's own self-motion.
+TRACK_NATURAL_FREQUENCY = 10.0
 #: Files ``plan`` writes into --out besides the figures and the animation.
 _PLAN_FILES = ("plan.toml", "problem.toml")
 
@@ -1537,7 +1543,7 @@ def _TrackPlan(plan, plan_path: Path, out: Path, args) -> list[str]:
               "trajectory": {"kind": "plan", "file": relative},
               "q0": tuple(plan.q[0]), "eta0": tuple(plan.eta[0]),
               "duration": plan.duration + args.settle, "controller": controller,
-              "limits": "warn"}
+              "natural_frequency": TRACK_NATURAL_FREQUENCY, "limits": "warn"}
     if scene is not None:
         fields["scene"] = scene.name
     Scenario(**fields).Save(track / "scenario.yaml", header=(
@@ -1553,18 +1559,21 @@ def _TrackPlan(plan, plan_path: Path, out: Path, args) -> list[str]:
     error = np.max(np.abs(result.posture_error), axis=0)
     goal = GoalRows(robot.model, plan.goal).Error(result.q[-1])
     x = plan.StateTrajectory()
-    n = robot.model.num_positions()
+    chain = robot.model.chain.num_joints()  # the base's pose and the joints (no wheel angles)
     inside = result.times <= plan.duration
-    q_plan = np.array([x.value(t)[:n, 0] for t in result.times[inside]])
-    drift = float(np.max(np.abs(result.q[inside] - q_plan)))
+    q_plan = np.array([x.value(t)[:chain, 0] for t in result.times[inside]])
+    drift = np.max(np.abs(result.q[inside, :chain] - q_plan), axis=0)
+    names = robot.model.position_names()
+    worst = int(np.argmax(drift))
     return [f"tracked by {_ControllerWords(scenario)} for {scenario.duration:g} s (the plan's "
             f"{plan.duration:.3g} s and {args.settle:g} s after):",
             _Line("peak |r_d - r| over the run",
                   "[" + ", ".join(f"{e:.2e}" for e in error) + "]"),
             _Line("goal error at the end of the run",
                   "[" + ", ".join(f"{e:+.2e}" for e in goal) + "]"),
-            _Line("peak |q - q_plan| while the plan runs", f"{drift:.2e} (m or rad: the "
-                  "self-motion the task leaves to the null-space term)"),
+            _Line("peak |q - q_plan| while the plan runs",
+                  f"{drift[worst]:.2e} ({names[worst]}; the self-motion the task leaves to "
+                  "the null-space term)"),
             f"wrote {_Count(len(summary['files']), 'file')} to {track}/; replay: mm-drake "
             f"simulate --scenario {track / 'scenario.yaml'}"]
 
