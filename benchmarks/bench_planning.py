@@ -4,9 +4,10 @@ MPC's achieved rate against its target.
 Prints
 
 - for the planning problems ``pioneer`` (the paper's robot at the wheel level, minimum time on
-  the reduced dynamics, eq. 8) and ``tiago_box`` (TIAGo around a box, minimum time on the
-  kinematic model; ``mm_drake.scenarios.planning_problem``): the knots and the nonlinear
-  program's variables, the wall time of a cold solve (the planner's own guess: for the reduced
+  the reduced dynamics, eq. 8; ``mm_drake.scenarios.planning_problem``) and ``tiago_forward``
+  (TIAGo's gripper 1.2 m forward, minimum time on the kinematic model; ``--plans`` adds
+  ``tiago_box``, around a box, many times slower): the knots and the nonlinear program's
+  variables, the wall time of a cold solve (the planner's own guess: for the reduced
   dynamics a kinematic plan first) and of a solve warm-started from that solution
   (``initial_guess=plan``), and their ratio;
 - for the MPC (``mm_drake.planning.mpc``) on TIAGo driving its gripper 1.2 m forward, with a
@@ -35,7 +36,7 @@ from pydrake.trajectories import PiecewisePolynomial
 from timing import PerCall
 
 from mm_drake.dynamics.limits import ActuatorLimits
-from mm_drake.planning import EndEffectorGoal
+from mm_drake.planning import EndEffectorGoal, PlanOptions, PlanTrajectory
 from mm_drake.planning.mpc import (
     BuildMpcClosedLoop,
     MovingObstacle,
@@ -50,26 +51,58 @@ from mm_drake.scenarios.tiago_example import TIAGO_EXAMPLE
 from mm_drake.scene import Cylinder
 
 
+def _TiagoForward():
+    """TIAGo's gripper 1.2 m forward at its start's orientation (within 5 mm, 0.05 rad), no
+    obstacle: kinematic, minimum time with |η̇_j| <= 1, 10 knots."""
+    robot = Tiago()
+    q0 = np.array(TIAGO_EXAMPLE.q0)
+    X0 = robot.model.CalcEndEffectorPose(q0)
+    goal = EndEffectorGoal(target=RigidTransform(RotationMatrix(X0.rotation().matrix()),
+                                                 np.array(X0.translation()) + [1.2, 0.0, 0.0]),
+                           position_tolerance=0.005, rotation_tolerance=0.05)
+    options = PlanOptions(knots=10, dynamics="kinematic", objective="time",
+                          acceleration_limits=1.0)
+
+    def Solve(initial_guess="auto"):
+        return PlanTrajectory(robot, q0, goal, options=options, initial_guess=initial_guess)
+
+    return robot, options, Solve
+
+
+def _Named(name):
+    problem = PlanningProblemNamed(name)
+    robot = problem.MakeRobot()
+
+    def Solve(initial_guess="auto"):
+        return problem.Solve(robot, initial_guess=initial_guess)
+
+    return robot, problem.Options(), Solve
+
+
+#: The plans timed: the paper's robot (``mm-drake plan pioneer``), TIAGo's free move, and
+#: (``--plans``) ``tiago_box``, TIAGo around a box (``mm-drake plan tiago_box``).
+PLANS = {"pioneer": lambda: _Named("pioneer"), "tiago_forward": _TiagoForward,
+         "tiago_box": lambda: _Named("tiago_box")}
+
+
 def Plans(names: list[str]) -> None:
     print("PlanTrajectory, cold (the planner's guess) and warm-started (initial_guess = the "
           "cold solution):", flush=True)
     for name in names:
-        problem = PlanningProblemNamed(name)
-        robot = problem.MakeRobot()
-        options = problem.Options()
+        robot, options, Solve = PLANS[name]()
         model = robot.model
         n, m = model.num_positions(), model.num_actuators()
         variables = 1 + options.knots * (n + 2 * m)
         start = time.perf_counter()
-        cold = problem.Solve(robot)
+        cold = Solve()
         cold_s = time.perf_counter() - start
         start = time.perf_counter()
-        warm = problem.Solve(robot, initial_guess=cold)
+        warm = Solve(cold)
         warm_s = time.perf_counter() - start
-        print(f"  {name:10s} {options.dynamics:9s} {options.knots} knots, {variables} variables: "
-              f"cold {cold_s:7.2f} s (T = {cold.duration:.3f} s, {cold.attempts[-1].solver}), "
-              f"warm {warm_s:7.2f} s (T = {warm.duration:.3f} s): warm/cold = "
-              f"{warm_s / cold_s:.2f}", flush=True)
+        print(f"  {name:13s} {options.dynamics:9s} {options.knots} knots, {variables} "
+              f"variables: cold {cold_s:7.2f} s (T = {cold.duration:.3f} s, "
+              f"{cold.attempts[-1].solver}), warm {warm_s:7.2f} s (T = {warm.duration:.3f} s): "
+              f"warm/cold = {warm_s / cold_s:.2f}", flush=True)
 
 
 def _Tiago():
@@ -156,7 +189,7 @@ def Mpc() -> None:
 if __name__ == "__main__":
     start = time.perf_counter()
     if "--skip-plans" not in sys.argv:
-        names = ["pioneer", "tiago_box"]
+        names = ["pioneer", "tiago_forward"]
         if "--plans" in sys.argv:
             names = sys.argv[sys.argv.index("--plans") + 1].split(",")
         Plans(names)
