@@ -7,11 +7,11 @@ there that the wheels can drive and that goes around the scene's obstacles
    the arm (moving the base is cheap, folding the arm into a new posture is not), tried from q0
    and from base poses that put q0's arm offset on the target from 8 headings.
 2. The base's route (:func:`BaseRoute`): straight to the goal's base position if the robot,
-   its arm interpolated on the way, keeps ``minimum_distance`` along it (checked by the
-   planner's own distance rows); else through one or two way-points beside the obstacles
-   (each obstacle's footprint corners pushed out by the robot's horizontal reach, measured by
-   the distance query), the shortest route that keeps the distance (or, if none does, the
-   one that comes least close).
+   its arm interpolated on the way, keeps ``minimum_distance`` along it (or as much as the
+   route's two ends keep, if less; checked by the planner's own distance rows); else through
+   one or two way-points beside the obstacles (each obstacle's footprint corners pushed out by
+   the robot's horizontal reach, measured by the distance query), the shortest route that
+   keeps the distance (or, if none does, the one that comes least close).
 3. The path: a differential drive turns toward each leg of the route, drives it straight and
    turns to its final heading (each phase a minimum-jerk profile, at least three of the
    knots' intervals long), while the arm moves on one minimum-jerk profile over the whole
@@ -191,8 +191,12 @@ def BaseRoute(robot: Robot, q0: npt.ArrayLike, q_goal: npt.ArrayLike,
         Q = _RoutePostures(robot, q0, q_goal, route, samples)
         return min(float(np.min(distances(q)[0])) for q in Q)
 
+    # A route can keep no more than its ends have (a goal configuration may stand closer to an
+    # obstacle than a plan's margin: the plan then moves it).
+    ends = _RoutePostures(robot, q0, q_goal, direct, 2)
+    needed = min(minimum_distance, *(float(np.min(distances(q)[0])) for q in ends))
     best, best_clearance = direct, Clearance(direct)
-    if best_clearance >= minimum_distance:
+    if best_clearance >= needed:
         return direct
     reach = max(_Reach(robot, q0, distances), _Reach(robot, q_goal, distances))
     candidates = []
@@ -209,7 +213,7 @@ def BaseRoute(robot: Robot, q0: npt.ArrayLike, q_goal: npt.ArrayLike,
                                           zip(route[:-1], route[1:])))
     for route in candidates:
         clearance = Clearance(route)
-        if clearance >= minimum_distance:
+        if clearance >= needed:
             return route
         if clearance > best_clearance:
             best, best_clearance = route, clearance
