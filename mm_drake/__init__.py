@@ -73,8 +73,8 @@ _EXPORTS = {
     "QpOptions": "mm_drake.control.qp",
     "FrictionBudget": "mm_drake.control.qp",
     "TaskSpaceQp": "mm_drake.control.qp",
-    "StaticNormalLoads": "mm_drake.dynamics.loads",
-    "WheelLoads": "mm_drake.dynamics.loads",
+    "StaticNormalLoads": "mm_drake.robots.loads",
+    "WheelLoads": "mm_drake.robots.loads",
     # systems
     "MobileManipulatorPlant": "mm_drake.systems.plant",
     "TaskSpaceController": "mm_drake.systems.controller",

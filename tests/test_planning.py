@@ -25,7 +25,6 @@ from pydrake.systems.primitives import TrajectorySource
 
 from mm_drake.control.qp import FrictionBudget
 from mm_drake.dynamics.limits import ActuatorLimits
-from mm_drake.dynamics.loads import WheelLoads
 from mm_drake.planning import (
     EndEffectorGoal,
     LoadPlan,
@@ -35,6 +34,7 @@ from mm_drake.planning import (
     Transcription,
 )
 from mm_drake.robots import FromUrdf, PioneerCyton5Dof
+from mm_drake.robots.loads import WheelLoads
 from mm_drake.robots.pioneer_cyton import PIONEER_CYTON_5DOF_URDF
 from mm_drake.scene import Box, DistanceQuery, RobotCollisionGeometry, Scene
 from mm_drake.systems.plant import MobileManipulatorPlant
@@ -194,7 +194,7 @@ def test_cartbot_plan_joint_limits_efforts_speeds(cartbot, cartbot_urdf, cartbot
 
 def test_cartbot_plan_friction(cartbot, cartbot_plan):
     """|τ_v| + |λ_lat| <= μ N: λ from the reduced dynamics' constraint force, N the static
-    loads (mm_drake.dynamics.loads) on both driven wheels; written out here, not the planner's
+    loads (mm_drake.robots.loads) on both driven wheels; written out here, not the planner's
     rows."""
     plan = cartbot_plan
     n = cartbot.model.num_positions()

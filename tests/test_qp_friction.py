@@ -14,9 +14,9 @@ from mm_drake.contact.scenarios import CircleScenario
 from mm_drake.contact.twin import ContactParameters
 from mm_drake.control.qp import FrictionBudget, QpOptions, TaskSpaceQp
 from mm_drake.control.qp_terms import QpStepTerms
-from mm_drake.dynamics.loads import StaticNormalLoads, WheelLoads
 from mm_drake.kinematics.scalar import FLOAT
 from mm_drake.robots import Tiago
+from mm_drake.robots.loads import StaticNormalLoads, WheelLoads
 from mm_drake.systems.controller import MakeTaskSpaceLaw
 from mm_drake.trajectories import PosePointToPoint
 

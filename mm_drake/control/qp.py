@@ -392,7 +392,7 @@ class TaskSpaceQp:
             workspace: a query holds its own plant context), or None: no distance constraints.
         normal_loads: for a friction budget without ``normal_load``: a callable
             ``(workspace, q) -> loads`` (one per driven wheel; default
-            ``mm_drake.dynamics.loads.WheelLoads(robot)``, the static share of the weight).
+            ``mm_drake.robots.loads.WheelLoads(robot)``, the static share of the weight).
 
     :meth:`Solve` is the step; :attr:`constraint_names` name the entries of its reports.
 
@@ -422,7 +422,7 @@ class TaskSpaceQp:
         self._limits = actuator_limits
         if (options.friction is not None and options.friction.normal_load is None
                 and normal_loads is None):
-            from mm_drake.dynamics.loads import WheelLoads
+            from mm_drake.robots.loads import WheelLoads
 
             normal_loads = WheelLoads(robot)
         self._normal_loads = normal_loads

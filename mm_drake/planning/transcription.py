@@ -70,9 +70,9 @@ if TYPE_CHECKING:
     from pydrake.solvers import MathematicalProgramResult
 
     from mm_drake.dynamics.limits import ActuatorLimits
-    from mm_drake.dynamics.loads import WheelLoads
     from mm_drake.kinematics.model import MobileManipulatorModel
     from mm_drake.planning.problem import BaseGoal, EndEffectorGoal, PlanOptions
+    from mm_drake.robots.loads import WheelLoads
     from mm_drake.robots.robot import Robot
     from mm_drake.scene import Scene
 
@@ -701,7 +701,7 @@ class _FrictionRows:
     """The friction budget's pyramid at one knot, rows <= 0: the QP's own
     (``FrictionBudget.Pyramid``, one implementation), G_λ(N) λ + G_τ τ − b(N), evaluated on
     AutoDiffXd for its Jacobian; λ from the reduced dynamics' ``CalcConstraintForce``
-    (AutoDiffXd), N the static wheel loads at q (``mm_drake.dynamics.loads.WheelLoads``; their
+    (AutoDiffXd), N the static wheel loads at q (``mm_drake.robots.loads.WheelLoads``; their
     change with q by central differences), rows in units of the robot's weight."""
 
     def __init__(self, robot, dynamics, budget, loads, u_scale):
@@ -720,7 +720,7 @@ class _FrictionRows:
         self._fixed = budget.normal_load
         self._loads = loads
         if self._fixed is None and loads is None:
-            from mm_drake.dynamics.loads import WheelLoads
+            from mm_drake.robots.loads import WheelLoads
 
             self._loads = WheelLoads(robot)
         self.mass = float(dynamics.multibody_dynamics.plant.CalcTotalMass(
