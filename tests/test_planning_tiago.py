@@ -42,8 +42,9 @@ from mm_drake.robots import Tiago
 from mm_drake.scenarios.tiago_example import TiagoExampleConfig
 from mm_drake.scene import Box, DistanceQuery, Scene
 
-#: The box: 0.3 m deep, 1.2 m wide, 1.8 m tall (above any point TIAGo's tool reaches), its
-#: near face 1.15 m ahead of the start.
+#: The box: 0.3 m deep, 1.2 m wide, 1.8 m tall (TIAGo's tool reaches about 1.70 m at most:
+#: 20 000 configurations within the joint limits sampled, the highest climbed by gradient
+#: steps), its near face 1.15 m ahead of the start.
 BOX = Scene((Box("box", size=(0.3, 1.2, 1.8), xyz=(1.3, 0.0, 0.9)),), name="box")
 #: The target: 0.55 m behind the box's far face, at the start's tool orientation.
 TARGET_POSITION = (2.0, 0.0, 0.9)
