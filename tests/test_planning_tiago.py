@@ -202,3 +202,25 @@ def test_the_twin_reaches_the_goal_without_touching_the_box(problem, twin):
           f"{np.max(np.linalg.norm(run.posture_error[:, :3], axis=1)):.3f} m")
     assert position_error <= 5e-3
     assert angle <= 0.02
+
+
+def test_the_guess_refuses_bad_input(problem):
+    robot, q0, _, goal, options = problem
+    with pytest.raises(ValueError, match=r"GoalConfiguration: q0 must have shape \(11,\)"):
+        GoalConfiguration(robot, q0[:5], goal)
+    with pytest.raises(ValueError, match=r"GoalConfiguration: q0 must be finite; entries \[3\]"):
+        GoalConfiguration(robot, np.where(np.arange(11) == 3, np.nan, q0), goal)
+    with pytest.raises(ValueError, match="goal must be an EndEffectorGoal or a BaseGoal"):
+        GoalConfiguration(robot, q0, TARGET_POSITION)
+    with pytest.raises(ValueError, match="EndEffectorGoal: target has 3 numbers"):
+        GoalConfiguration(robot, q0, EndEffectorGoal(TARGET_POSITION))
+    with pytest.raises(ValueError, match=r"BaseRoute: q_goal must have shape \(11,\)"):
+        BaseRoute(robot, q0, q0[:3], None, 0.05)
+    with pytest.raises(ValueError, match="BaseRoute: minimum_distance must be > 0"):
+        BaseRoute(robot, q0, q0, None, 0.0)
+    with pytest.raises(ValueError, match="times must be at least 2 increasing numbers from 0"):
+        InterpolatedGuess(robot, q0, q0, [0.0, 1.0, 1.0])
+    with pytest.raises(ValueError, match="times must be at least 2 increasing numbers from 0"):
+        InterpolatedGuess(robot, q0, q0, [0.5, 1.0])
+    with pytest.raises(ValueError, match=r"route\[1\] must have shape \(2,\)"):
+        InterpolatedGuess(robot, q0, q0, [0.0, 1.0], [(0.0, 0.0), (1.0, 0.0, 0.0)])

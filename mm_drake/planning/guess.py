@@ -32,6 +32,7 @@ import numpy as np
 from mm_drake.planning.placement import Reach
 from mm_drake.planning.problem import BaseGoal, PlanOptions
 from mm_drake.planning.transcription import PlanningError
+from mm_drake.validation import FiniteVector, Positive
 
 if TYPE_CHECKING:
     import numpy.typing as npt
@@ -82,7 +83,14 @@ def GoalConfiguration(robot: Robot, q0: npt.ArrayLike, goal: EndEffectorGoal | B
     """
     model = robot.model
     options = options or PlanOptions()
-    q0 = np.asarray(q0, dtype=float)
+    q0 = FiniteVector("q0", q0, model.num_positions(), model.position_names(),
+                      owner="GoalConfiguration")
+    from mm_drake.planning.problem import EndEffectorGoal
+
+    if not isinstance(goal, (EndEffectorGoal, BaseGoal)):
+        raise ValueError(f"GoalConfiguration: goal must be an EndEffectorGoal or a BaseGoal; "
+                         f"got {type(goal).__name__}")
+    goal.CheckFor(model)
     ix, iy, iphi = model.base.pose_indices()
     if isinstance(goal, BaseGoal):
         q = q0.copy()
@@ -180,6 +188,10 @@ def BaseRoute(robot: Robot, q0: npt.ArrayLike, q_goal: npt.ArrayLike,
     """The base positions the guess drives through, from q0's to q_goal's (a list of 2-vectors,
     both ends included): see the module docstring, item 2."""
     model = robot.model
+    n = model.num_positions()
+    q0 = FiniteVector("q0", q0, n, model.position_names(), owner="BaseRoute")
+    q_goal = FiniteVector("q_goal", q_goal, n, model.position_names(), owner="BaseRoute")
+    Positive("minimum_distance", minimum_distance, "m", owner="BaseRoute")
     ix, iy, _ = model.base.pose_indices()
     start = np.array([q0[ix], q0[iy]], dtype=float)
     end = np.array([q_goal[ix], q_goal[iy]], dtype=float)
@@ -238,9 +250,18 @@ def InterpolatedGuess(robot: Robot, q0: npt.ArrayLike, q_goal: npt.ArrayLike, ti
     A (N × m) = η̇). See the module docstring (item 3)."""
     model = robot.model
     n, m = model.num_positions(), model.num_actuators()
-    q0 = np.asarray(q0, dtype=float)
-    q_goal = np.asarray(q_goal, dtype=float)
-    times = np.asarray(times, dtype=float)
+    owner = "InterpolatedGuess"
+    q0 = FiniteVector("q0", q0, n, model.position_names(), owner=owner)
+    q_goal = FiniteVector("q_goal", q_goal, n, model.position_names(), owner=owner)
+    times = FiniteVector("times", times, owner=owner)
+    if times.size < 2 or times[0] != 0.0 or np.any(np.diff(times) <= 0.0):
+        raise ValueError(f"{owner}: times must be at least 2 increasing numbers from 0 [s]; got "
+                         f"{times.tolist()}")
+    if route is not None:
+        route = [FiniteVector(f"route[{i}]", p, 2, owner=owner) for i, p in enumerate(route)]
+        if len(route) < 2:
+            raise ValueError(f"{owner}: route must hold at least its two ends; got "
+                             f"{len(route)} point(s)")
     T = float(times[-1])
     chain = model.chain.num_joints()
     path = _ChainPath(model, q0, q_goal, len(times), route)
