@@ -26,21 +26,21 @@ The problems the command line knows by name (:data:`PLANNING_PROBLEMS`):
 
 - ``"pioneer"``: the paper's robot at the wheel level (its wheels' effort and speed limits, the
   published 1.2 m/s), from rest at the origin with the arm bent, (θ4, θ5) = (0.6, −0.9) rad, to
-  a planar end-effector pose 1.2 m ahead and 0.6 m aside, turned by 0.8 rad, at rest, in
-  minimum time on the reduced dynamics (eq. 8);
+  the planar end-effector pose (x_E, y_E, φ_E) = (1.2 m, 0.6 m, 0.8 rad), at rest, in minimum
+  time on the reduced dynamics (eq. 8);
 - ``"pioneer_kinematic"``: the same move on the kinematic model, in minimum time under the
   wheels' speed limits and accelerations of 1 m/s² (per wheel, 1 m/s² / r in rad/s²);
-- ``"tiago_box"``: TIAGo from its example's start (``tiago_example``) to a gripper position
-  behind a box that stands in its way (0.4 × 1.0 × 0.8 m, its near face 1.3 m ahead): the
-  base must drive around it, kept 5 cm from it; any orientation; kinematic, minimum time
-  with every |η̇_j| <= 1 (m/s², rad/s²).
+- ``"tiago_box"``: TIAGo from its example's start (``tiago_example``) to the start's gripper
+  orientation at a point 0.55 m behind a box 1.8 m tall, 1.2 m wide, its near face 1.15 m ahead
+  (``tests/test_planning_tiago.py``'s problem): the base must drive around it; kinematic, 8
+  knots, 12 s, least acceleration, 0.3 m from the box (the margin a tracking controller that
+  resolves the redundancy its own way needs), SNOPT.
 
 Units: SI (m, rad, s).
 """
 
 from __future__ import annotations
 
-import math
 import os
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -296,17 +296,23 @@ def _Pioneer(dynamics: str) -> PlanningProblem:
 
 
 def _TiagoBox() -> PlanningProblem:
+    from mm_drake.kinematics.scalar import FLOAT
+    from mm_drake.kinematics.so3 import LogSO3
+    from mm_drake.robots import Tiago
     from mm_drake.scenarios.tiago_example import TIAGO_EXAMPLE
 
-    box = {"kind": "box", "name": "box", "size": (0.4, 1.0, 0.8), "xyz": (1.5, 0.0, 0.4),
-           "rpy": (0.0, 0.0, 0.0)}
+    q0 = tuple(float(v) for v in TIAGO_EXAMPLE.q0)
+    R0 = Tiago().model.CalcEndEffectorPose(np.array(q0)).rotation().matrix()
+    box = {"kind": "box", "name": "box", "size": [0.3, 1.2, 1.8], "xyz": [1.3, 0.0, 0.9],
+           "rpy": [0.0, 0.0, 0.0]}
     return PlanningProblem(
-        robot="tiago", q0=tuple(TIAGO_EXAMPLE.q0),
-        goal={"kind": "end_effector", "target": (2.3, 0.0, 0.9, 0.0, 0.0, 0.0),
-              "position_tolerance": 0.005, "rotation_tolerance": math.pi},
+        robot="tiago", q0=q0,
+        goal={"kind": "end_effector",
+              "target": [2.0, 0.0, 0.9, *LogSO3([float(v) for v in R0.reshape(9)], FLOAT)]},
         scene={"name": "box", "obstacles": [box]},
-        options={"knots": 12, "dynamics": "kinematic", "objective": "time",
-                 "acceleration_limits": 1.0, "minimum_distance": 0.05},
+        options={"knots": 8, "dynamics": "kinematic", "duration": 12.0, "objective": "effort",
+                 "minimum_distance": 0.3, "influence_distance": 0.5, "solver": "snopt",
+                 "max_iterations": 400},
         name="tiago_box")
 
 
