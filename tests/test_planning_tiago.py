@@ -9,7 +9,7 @@ Why the kinematic variant: the motion is slow against TIAGo's motors (its effort
 from eq. 9 in the plan, and kept by the QP when it runs), and the kinematic program is solved
 in seconds at this size (eight knots, 120 distance rows per point: 3 584 inequality rows).
 Why SNOPT: IPOPT (its linear solver SPRAL) spent most of a minute per iteration on this
-program; SNOPT converges in a few hundred major iterations.
+program; SNOPT converges within the 400 major iterations allowed (60 left it at 7.5e-6).
 
 Why the plan keeps 0.3 m and the QP 0.05 m: the QP tracks the end effector's pose only, and
 resolves the redundancy its own way (eq. 11's damped null space), so the twin's base does not
