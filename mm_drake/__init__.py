@@ -95,6 +95,23 @@ _EXPORTS = {
     "FilteredTargets": "mm_drake.reference_filter",
     "PoseCircle": "mm_drake.trajectories",
     "PosePointToPoint": "mm_drake.trajectories",
+    # planning
+    "PlanTrajectory": "mm_drake.planning.planner",
+    "PlanKinematicTrajectory": "mm_drake.planning.planner",
+    "PlanOptions": "mm_drake.planning.problem",
+    "EndEffectorGoal": "mm_drake.planning.problem",
+    "BaseGoal": "mm_drake.planning.problem",
+    "Plan": "mm_drake.planning.plan",
+    "LoadPlan": "mm_drake.planning.plan",
+    "PlanningError": "mm_drake.planning.transcription",
+    "PlaceBase": "mm_drake.planning.placement",
+    "PlacementGrid": "mm_drake.planning.placement",
+    "Reach": "mm_drake.planning.placement",
+    "RecedingHorizonController": "mm_drake.planning.mpc",
+    "MpcOptions": "mm_drake.planning.mpc",
+    "MovingObstacle": "mm_drake.planning.mpc",
+    "BuildMpcClosedLoop": "mm_drake.planning.mpc",
+    "SimulateMpc": "mm_drake.planning.mpc",
     # live teleoperation
     "TeleopSession": "mm_drake.teleop.session",
     # scenarios

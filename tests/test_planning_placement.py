@@ -14,7 +14,7 @@ import pytest
 
 from mm_drake.analysis.placement import BasePlacementMap
 from mm_drake.planning import PlaceBase, PlacementGrid, PlanningError, PositionGoals, Reach
-from mm_drake.planning.placement import ArmManipulability, JointLimitMargin
+from mm_drake.planning.placement import ArmManipulability, RelativeJointMargin
 from mm_drake.robots import Tiago
 from mm_drake.scene import Box, DistanceQuery, Scene
 
@@ -129,7 +129,7 @@ def test_the_placement_beats_the_best_grid_cell(tiago, placements, score):
         optimum = min(ArmManipulability(tiago, q) for q in placement.reach.Q)
         assert optimum > 1.1 * placement.grid_best
     else:
-        optimum = float(np.min(JointLimitMargin(tiago, placement.reach.Q)))
+        optimum = float(np.min(RelativeJointMargin(tiago, placement.reach.Q)))
         assert optimum > placement.grid_best + 0.1
     assert optimum == pytest.approx(placement.score, rel=1e-12)
     # And no cell of the grid does better.

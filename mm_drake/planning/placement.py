@@ -62,7 +62,7 @@ if TYPE_CHECKING:
     from mm_drake.robots.robot import Robot
     from mm_drake.scene import Scene
 
-__all__ = ["ArmManipulability", "JointLimitMargin", "PLACEMENT_SCORES", "PlaceBase",
+__all__ = ["ArmManipulability", "RelativeJointMargin", "PLACEMENT_SCORES", "PlaceBase",
            "Placement", "PlacementGrid", "PositionGoals", "PositionTargets", "Reach",
            "ReachResult"]
 
@@ -107,7 +107,7 @@ def ArmManipulability(robot: Robot, q: npt.ArrayLike) -> float:
     return float(GramRootDeterminant(J[3:6][:, arm][None])[0])
 
 
-def JointLimitMargin(robot: Robot, Q: npt.ArrayLike) -> np.ndarray:
+def RelativeJointMargin(robot: Robot, Q: npt.ArrayLike) -> np.ndarray:
     """The smallest margin to the arm's joint limits at each configuration of ``Q`` (n or
     (…, n)), as a fraction of each joint's range (see the module docstring): 1/2 at the middle
     of every range, 0 at a limit, negative outside; inf for an arm without limited joints."""
@@ -191,7 +191,7 @@ class ReachResult:
     """A solution of :func:`Reach`: ``Q`` (K × n) one configuration per target (sharing the
     base's pose ``base`` = (x, y, φ)), ``errors`` (K × p) the task errors at them,
     ``manipulability`` (K,) the arm manipulabilities, ``margin`` (K,) the joint-limit margins
-    (:func:`JointLimitMargin`), ``min_distance`` the smallest distance to the scene (inf
+    (:func:`RelativeJointMargin`), ``min_distance`` the smallest distance to the scene (inf
     without one), ``objective`` what was optimized, ``attempts`` the solver runs (words),
     ``seconds`` their wall time."""
 
@@ -354,7 +354,7 @@ def Reach(robot: Robot, targets: EndEffectorGoal | Sequence[EndEffectorGoal],
                     A = np.hstack([sign * np.diag(1.0 / span), -np.ones((joints.size, 1))])
                     Add(prog.AddLinearConstraint(A, -offset, np.full(joints.size, np.inf),
                                                  np.append(Q[i][joints], t)), "score")
-            prog.SetInitialGuess(t, float(np.min(JointLimitMargin(robot, seeds))))
+            prog.SetInitialGuess(t, float(np.min(RelativeJointMargin(robot, seeds))))
         prog.AddLinearCost(-t)
         # A little of the distance to the seed keeps the free directions still.
         for i in range(K):
@@ -381,7 +381,7 @@ def Reach(robot: Robot, targets: EndEffectorGoal | Sequence[EndEffectorGoal],
     if distances is not None:
         d_min = float(min(np.min(distances(Qv[i])[0]) for i in range(K)))
     return ReachResult(Qv, Qv[0][pose].copy(), errors, w, d_min, tuple(attempts), seconds,
-                       JointLimitMargin(robot, Qv), objective)
+                       RelativeJointMargin(robot, Qv), objective)
 
 
 def _SolveProgram(prog, name, max_iterations, groups):
@@ -557,7 +557,7 @@ def PlacementGrid(robot: Robot, targets: npt.ArrayLike, xs: npt.ArrayLike, ys: n
     reached = (distance <= tolerance).reshape(*shape, K)
     Q = Q.reshape(*shape, K, n)
     w = np.where(reached, w.reshape(*shape, K), np.nan)
-    margin = np.where(reached, JointLimitMargin(robot, Q), np.nan)
+    margin = np.where(reached, RelativeJointMargin(robot, Q), np.nan)
     feasible = reached.all(axis=-1)
     clearance = np.full(shape, np.nan)
     if scene is not None and len(scene):

@@ -36,8 +36,9 @@ DYNAMICS_MODES = ("reduced", "kinematic")
 #: The objectives: the duration, the effort ∫ Σ (τ_j / τ_ref,j)² dt (in the kinematic variant
 #: ∫ Σ (η̇_j / a_ref,j)² dt), or ``time_weight`` T + ``effort_weight`` × that integral.
 OBJECTIVES = ("time", "effort", "sum")
-#: The solvers: SNOPT, IPOPT (both in Drake's pip wheel), or ``"auto"``: SNOPT, then IPOPT if
-#: SNOPT did not converge.
+#: The solvers: SNOPT, IPOPT (both in Drake's pip wheel), or ``"auto"``: IPOPT, then SNOPT if
+#: IPOPT did not converge (``mm_drake.planning.planner.SOLVER_ORDER``; a program with many
+#: distance rows per point, e.g. TIAGo beside a box, is solved far faster by ``"snopt"``).
 PLAN_SOLVERS = ("auto", "snopt", "ipopt")
 
 
