@@ -85,6 +85,7 @@ class Plan:
             its options; None when the plan was made from a Robot object alone (then
             :meth:`Save` needs them).
         solve_time: the solver's wall time [s], every attempt's.
+        via: the via-poses asked for, ``(fraction of the duration, goal)`` pairs.
     """
 
     robot: Robot
@@ -103,6 +104,7 @@ class Plan:
     robot_spec: str | None = None
     robot_options: dict = field(default_factory=dict)
     solve_time: float = 0.0
+    via: tuple = ()
 
     # ---- what it is ----------------------------------------------------------------------
     @property
@@ -194,6 +196,9 @@ class Plan:
             "goal": {k: ("none" if v is None else v) for k, v in self.goal.AsDict().items()},
             "options": {k: ("none" if v is None else v)
                         for k, v in self.options.AsDict().items()},
+            "via": [{"at": float(fraction),
+                     "goal": {k: ("none" if v is None else v) for k, v in g.AsDict().items()}}
+                    for fraction, g in self.via],
             "solve_time": float(self.solve_time),
             "attempts": [{"solver": a.solver, "status": a.status,
                           "code": -1 if a.code is None else a.code,
@@ -267,6 +272,17 @@ def LoadPlan(path: str | os.PathLike[str], robot: Robot | None = None) -> Plan:
         raise ValueError(f"{where}: times must be at least 2 increasing numbers; got "
                          f"{times.tolist()}")
     goal = GoalFromDict(data["goal"], f"{where}: goal")
+    via_data = data.get("via", [])
+    if not isinstance(via_data, list):
+        raise WrongField(where, "via", "a list of tables {at, goal}", via_data)
+    via = []
+    for i, entry in enumerate(via_data):
+        if not (isinstance(entry, dict) and set(entry) == {"at", "goal"}):
+            raise WrongField(where, f"via[{i}]", "a table with 'at' and 'goal'", entry)
+        at = entry["at"]
+        if isinstance(at, bool) or not isinstance(at, (int, float)) or not 0.0 < at < 1.0:
+            raise WrongField(where, f"via[{i}].at", "a number in (0, 1)", at)
+        via.append((float(at), GoalFromDict(entry["goal"], f"{where}: via[{i}].goal")))
     options = PlanOptions.FromDict(data["options"], f"{where}: options")
     scene = None
     if "scene" in data:
@@ -284,7 +300,7 @@ def LoadPlan(path: str | os.PathLike[str], robot: Robot | None = None) -> Plan:
     return Plan(robot, times, arrays["q"], arrays["eta"], arrays["qdot"], arrays["etadot"],
                 arrays["tau"], str(data.get("tau_source", "decision")), goal, options, scene,
                 attempts, violations, str(data["robot"]), dict(data.get("robot_options", {})),
-                float(data.get("solve_time", 0.0)))
+                float(data.get("solve_time", 0.0)), tuple(via))
 
 
 def _Array(data, name, where, ndim, shape=None):

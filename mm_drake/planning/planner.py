@@ -55,13 +55,15 @@ from mm_drake.robots.robot import Robot
 from mm_drake.validation import FiniteVector
 
 if TYPE_CHECKING:
+    from collections.abc import Sequence
     from typing import Any
 
     import numpy.typing as npt
 
+    from mm_drake.kinematics.model import MobileManipulatorModel
     from mm_drake.scene import Scene
 
-__all__ = ["PlanKinematicTrajectory", "PlanTrajectory"]
+__all__ = ["PlanKinematicTrajectory", "PlanTrajectory", "ViaKnots"]
 
 #: The initial guesses :func:`PlanTrajectory` knows (besides a Plan).
 INITIAL_GUESSES = ("auto", "interpolation", "kinematic")
@@ -85,7 +87,8 @@ def PlanTrajectory(robot: Robot, q0: npt.ArrayLike, goal: EndEffectorGoal | Base
                    options: PlanOptions | None = None,
                    initial_guess: str | Plan = "auto", goal_configuration: npt.ArrayLike | None
                    = None, robot_spec: str | None = None,
-                   robot_options: dict | None = None) -> Plan:
+                   robot_options: dict | None = None,
+                   via: Sequence[tuple[float, EndEffectorGoal | BaseGoal]] = ()) -> Plan:
     """A trajectory from (q0, η0) to ``goal`` (see the module docstring).
 
     Args:
@@ -101,6 +104,10 @@ def PlanTrajectory(robot: Robot, q0: npt.ArrayLike, goal: EndEffectorGoal | Base
         goal_configuration: q_goal for the guess (default: :func:`GoalConfiguration`).
         robot_spec, robot_options: the robot's name (a preset or a robot file) and options,
             kept for the plan's file.
+        via: via-poses, ``(s, goal)`` pairs: the plan meets ``goal`` (an ``EndEffectorGoal``
+            or a ``BaseGoal``, within its tolerance; at rest there if it asks for rest) at the
+            knot nearest the fraction ``s`` of its duration, 0 < s < 1, each at a knot of its
+            own (:func:`ViaKnots`). The guess does not pass through them: the solver bends it.
 
     Returns:
         the :class:`~mm_drake.planning.plan.Plan`.
@@ -123,6 +130,7 @@ def PlanTrajectory(robot: Robot, q0: npt.ArrayLike, goal: EndEffectorGoal | Base
     eta0 = np.zeros(m) if eta0 is None else FiniteVector("eta0", eta0, m,
                                                          model.actuator_velocity_names())
     goal.CheckFor(model)
+    via_knots = ViaKnots(via, options.knots, model)
     if scene is not None:
         from mm_drake.scene import Scene
 
@@ -183,7 +191,7 @@ def PlanTrajectory(robot: Robot, q0: npt.ArrayLike, goal: EndEffectorGoal | Base
             kinematic_options = _KinematicOf(options, T0)
             guess = PlanTrajectory(robot, q0, goal, eta0=eta0, scene=scene,
                                    options=kinematic_options, initial_guess="interpolation",
-                                   goal_configuration=q_goal)
+                                   goal_configuration=q_goal, via=via)
             h0, X0, U0 = _FromPlan(guess, N, options, dynamics)
         else:
             h0 = T0 / (N - 1)
@@ -196,7 +204,8 @@ def PlanTrajectory(robot: Robot, q0: npt.ArrayLike, goal: EndEffectorGoal | Base
     # ---- the program -------------------------------------------------------------------------
     u_scale = _InputScale(robot, options, limits, dynamics, q0)
     x0 = np.concatenate([q0, eta0])
-    transcription = Transcription(robot, x0, goal, options, scene, limits, u_scale)
+    transcription = Transcription(robot, x0, goal, options, scene, limits, u_scale,
+                                  via=via_knots)
     transcription.SetInitialGuess(h0, X0, U0)
     attempts = []
     solvers = SOLVER_ORDER[options.solver]
@@ -220,7 +229,45 @@ def PlanTrajectory(robot: Robot, q0: npt.ArrayLike, goal: EndEffectorGoal | Base
                      time.perf_counter() - start, dynamics, kept)
     plan.robot_spec = robot_spec
     plan.robot_options = dict(robot_options or {})
+    plan.via = tuple((float(fraction), via_goal) for fraction, via_goal in via)
     return plan
+
+
+def ViaKnots(via: Sequence[tuple[float, EndEffectorGoal | BaseGoal]], knots: int,
+             model: MobileManipulatorModel) -> list[tuple[int, EndEffectorGoal | BaseGoal]]:
+    """The knot of each via-pose ``(s, goal)``: round(s (N − 1)) for 0 < s < 1; refused (a
+    ValueError naming the entry) when s is outside (0, 1), lands on the first or last knot, or
+    two via-poses share a knot, or a goal is not one for ``model``'s task."""
+    if isinstance(via, (str, bytes)) or not hasattr(via, "__iter__"):
+        raise ValueError(f"via must be a sequence of (fraction, goal) pairs; got {via!r}")
+    out, used = [], {}
+    for i, entry in enumerate(via):
+        if not (isinstance(entry, (tuple, list)) and len(entry) == 2):
+            raise ValueError(f"via[{i}] must be a (fraction, goal) pair; got {entry!r}")
+        fraction, via_goal = entry
+        if not isinstance(via_goal, (EndEffectorGoal, BaseGoal)):
+            raise ValueError(f"via[{i}]'s goal must be an EndEffectorGoal or a BaseGoal; got "
+                             f"{type(via_goal).__name__}")
+        try:
+            fraction = float(fraction)
+        except (TypeError, ValueError):
+            raise ValueError(f"via[{i}]'s fraction must be a number in (0, 1); got "
+                             f"{fraction!r}") from None
+        if not 0.0 < fraction < 1.0:
+            raise ValueError(f"via[{i}]'s fraction must be inside (0, 1) (of the plan's "
+                             f"duration); got {fraction!r}")
+        k = int(round(fraction * (knots - 1)))
+        if not 0 < k < knots - 1:
+            raise ValueError(f"via[{i}] at {fraction:g} of the duration falls on knot {k} of "
+                             f"{knots}: a via-pose needs an inner knot (more knots, or a "
+                             "fraction further from the ends)")
+        if k in used:
+            raise ValueError(f"via[{i}] and via[{used[k]}] fall on the same knot {k} of "
+                             f"{knots}: give more knots or fractions further apart")
+        via_goal.CheckFor(model)
+        used[k] = i
+        out.append((k, via_goal))
+    return out
 
 
 def PlanKinematicTrajectory(robot: Robot, q0: npt.ArrayLike, goal: EndEffectorGoal | BaseGoal,

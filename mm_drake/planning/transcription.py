@@ -22,7 +22,8 @@ defects with Drake's ``DirectCollocation`` on the plant's AutoDiffXd conversion 
 numbers; this transcription evaluates f once per knot instead of twice, with derivatives with
 respect to that knot's variables only).
 
-Constraints: the start state (fixed), the goal at the last knot, efforts |τ_j| <= effort_j at
+Constraints: the start state (fixed), the goal at the last knot, via-poses (a goal's rows at
+an inner knot), efforts |τ_j| <= effort_j at
 the knots (τ is linear between knots, so they hold between them too), speeds and joint limits
 at the knots and at the inner Bézier control points of each interval's cubic (which then lies
 within them everywhere), the scene's distances d(q) >= d_min at the knots and at each
@@ -83,8 +84,8 @@ __all__ = ["CONSTRAINT_GROUPS", "DistanceRows", "PlanningError", "SolveAttempt",
 #: quarter points and the collocation point.
 INNER_POINTS = (0.25, 0.5, 0.75)
 #: The constraint groups, as the violations are reported.
-CONSTRAINT_GROUPS = ("start", "goal", "time", "dynamics", "efforts", "speeds", "accelerations",
-                     "joint_limits", "control_points", "distances", "friction")
+CONSTRAINT_GROUPS = ("start", "goal", "via", "time", "dynamics", "efforts", "speeds",
+                     "accelerations", "joint_limits", "control_points", "distances", "friction")
 
 
 class PlanningError(RuntimeError):
@@ -240,7 +241,8 @@ class Transcription:
 
     def __init__(self, robot: Robot, x0: np.ndarray, goal: EndEffectorGoal | BaseGoal,
                  options: PlanOptions, scene: Scene | None, limits: ActuatorLimits,
-                 u_scale: np.ndarray, friction_loads: WheelLoads | None = None) -> None:
+                 u_scale: np.ndarray, friction_loads: WheelLoads | None = None,
+                 via: Sequence[tuple[int, EndEffectorGoal | BaseGoal]] = ()) -> None:
         model = robot.model
         self.robot, self.model, self.options = robot, model, options
         self.kinematic = options.kinematic
@@ -366,6 +368,13 @@ class Transcription:
                                              np.zeros(rows), z), "friction", k)
         # ---- the goal --------------------------------------------------------------------
         self._AddGoal(goal)
+        # ---- the via-poses: a goal's rows at an inner knot ---------------------------------
+        for k, via_goal in via:
+            if via_goal.rest:
+                self._Add(prog.AddBoundingBoxConstraint(0.0, 0.0, self.X[k][n:]), "via", k)
+            rows = GoalRows(model, via_goal)
+            self._Add(prog.AddConstraint(Evaluator(rows), rows.lower, rows.upper,
+                                         self.X[k][:n]), "via", k)
         # ---- the objective ---------------------------------------------------------------
         self._AddObjective()
 
