@@ -357,7 +357,7 @@ def ComponentCosts(bench, samples=3000):
     desired = desired_port.Eval(source_context).tolist()
     rd, rv, ra = desired[:p], desired[p:2 * p], desired[2 * p:]
     law = controller.law
-    control = controller.GetControlFunction()
+    control = controller.ControlFunction()
     ws_c = closed_loop.controller_dynamics.CreateWorkspace()
     costs["controller:   of which eqs. 9-11 (generated TaskSpaceControl)"] = _Timed(
         lambda k: control(ws_c, *lists[k], rd, rv, ra), samples)

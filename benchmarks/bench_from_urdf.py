@@ -35,9 +35,9 @@ def Bench(name):
         "state derivative (eq. 8)": dynamics.StateDerivativeFunction,
         "inverse dynamics tau (eq. 9)": dynamics.InverseDynamicsTorqueFunction,
         "constraint force lambda": dynamics.ConstraintForceFunction,
-        "plant outputs (qdot, r, rdot)": model.GetCompiledPlantOutputs,
-        "task kinematics (r, B, Bdot eta)": model.GetCompiledTaskKinematics,
-        "configuration kinematics (S, Sdot eta)": model.GetCompiledConfigurationKinematics,
+        "plant outputs (qdot, r, rdot)": model.PlantOutputsFunction,
+        "task kinematics (r, B, Bdot eta)": model.TaskKinematicsFunction,
+        "configuration kinematics (S, Sdot eta)": model.ConfigurationKinematicsFunction,
     }
     print(f"\n== {robot.name}: n = {model.num_positions()}, m = {model.num_actuators()}, "
           f"k = {model.num_constraints()}, p = {model.num_task_coordinates()}")

@@ -39,7 +39,7 @@ def main():
         plant.CalcJacobianSpatialVelocity(context, JacobianWrtVariable.kQDot, frame,
                                           np.zeros(3), world, world)
 
-    compiled = model.GetCompiledTaskKinematics()
+    compiled = model.TaskKinematicsFunction()
     rows = [
         ("MultibodyPlant FK + J (baseline)", Drake),
         ("generic float: FK + J", lambda: (model.CalcEndEffectorPose(q), model.CalcJacobian(q))),

@@ -59,7 +59,7 @@ def BenchCalls():
             desired = [stacked[:6], stacked[6:12], stacked[12:]]
         for mode in MODES:
             c = TaskSpaceController(robot, C.Kp, C.Kd, null_space=mode)
-            f = c.GetControlFunction()
+            f = c.ControlFunction()
             ws = c.dynamics.CreateWorkspace()
             us = _Both(f, lambda fn, ws=ws, q=q, eta=eta, d=desired: fn(ws, q, eta, *d))
             print(f"{'control, ' + task + ', ' + mode:<58} {us} "

@@ -285,18 +285,18 @@ def test_a_campaign_of_random_gains_generates_once_per_structure(campaign_robot,
     assert generated["traces"] == 2 * len(structures), generated
     # Each compiled once: built (the disk cache is empty) or, when an earlier test of this
     # process compiled the same source, its module shared; none loaded from disk.
-    compiled = hasattr(controllers[structures[0]][0].GetControlFunction(), "c_source")
+    compiled = hasattr(controllers[structures[0]][0].ControlFunction(), "c_source")
     assert generated["c_loads"] == 0, generated
     assert generated["c_builds"] + generated["c_shared"] == (
         generated["traces"] if compiled else 0), generated
     assert generated["sources"] <= generated["traces"]
     for s, group in controllers.items():
-        first = group[0].GetControlFunction()
-        assert all(_SameCode(c.GetControlFunction(), first) for c in group), s
+        first = group[0].ControlFunction()
+        assert all(_SameCode(c.ControlFunction(), first) for c in group), s
         assert len({c.law.parameters for c in group}) == count  # every gain set its own
     for group in controllers.values():
         for c in group:
-            fn, errors = c.GetControlFunction(), TaskErrorsFunction(c.law)
+            fn, errors = c.ControlFunction(), TaskErrorsFunction(c.law)
             ws = dynamics.CreateWorkspace()
             for q, eta, r_d, rdot_d, rddot_d in _States(rng, 4):
                 want = TaskSpaceControl(c.law, dynamics, ws, q, eta, r_d, rdot_d, rddot_d, FLOAT)

@@ -146,11 +146,11 @@ def test_generated_dynamics_and_control_give_pythons_bits():
     from mm_drake.scenarios.tiago_example import TIAGO_EXAMPLE, BuildTiagoExample
 
     loop = BuildTiagoExample(TIAGO_EXAMPLE, log_period=None)
-    control = loop.controller.GetControlFunction()
+    control = loop.controller.ControlFunction()
     dynamics = loop.plant_dynamics
     derivative = dynamics.StateDerivativeFunction()
     force = dynamics.ConstraintForceFunction()
-    outputs = loop.model.GetCompiledPlantOutputs()
+    outputs = loop.model.PlantOutputsFunction()
     rows = loop.trajectory.StackedRowsFunction()
     for fn in (control, derivative, force, outputs, rows):
         assert fn is not fn.python, fn
@@ -184,7 +184,7 @@ def test_closed_loops_run_compiled_and_never_fall_back():
     for config, build in ((PAPER_EXAMPLE, BuildPaperExample), (TIAGO_EXAMPLE, BuildTiagoExample)):
         loop = build(config, duration=1.0)
         Simulate(loop, 1.0, q0=config.q0, eta0=config.eta0, accuracy=config.accuracy)
-        fns = [loop.controller.GetControlFunction(), loop.plant_dynamics.StateDerivativeFunction(),
+        fns = [loop.controller.ControlFunction(), loop.plant_dynamics.StateDerivativeFunction(),
                _GenerateSignals(loop.controller.law, loop.controller_dynamics,
                                 loop.plant_dynamics)]
         if hasattr(loop.trajectory, "StackedRowsFunction"):
@@ -202,7 +202,7 @@ def test_one_compiled_function_in_two_threads_gives_the_sequential_results():
     from mm_drake.scenarios.tiago_example import TIAGO_EXAMPLE, BuildTiagoExample
 
     loop = BuildTiagoExample(TIAGO_EXAMPLE, log_period=None)
-    control = loop.controller.GetControlFunction()
+    control = loop.controller.ControlFunction()
     assert control is not control.python
     rng = np.random.default_rng(11)
     q0 = np.array(TIAGO_EXAMPLE.q0)

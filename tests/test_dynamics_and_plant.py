@@ -638,7 +638,7 @@ def test_plant_outputs(model, plant):
 def test_logged_outputs_equal_the_model_and_the_kkt_force(model, plant):
     """r and ṙ (logged at 100 Hz by the figures) run functions generated from the model;
     they equal its generic methods, and λ's output equals the KKT λ of eq. 7."""
-    assert "def plant_outputs" in model.GetCompiledPlantOutputs().source
+    assert "def plant_outputs" in model.PlantOutputsFunction().source
     rng = np.random.default_rng(19)
     for _ in range(10):
         q, eta, tau = _RandomState(rng)

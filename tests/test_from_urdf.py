@@ -369,7 +369,7 @@ def test_angle_snap(tiago):
                              - tiago.model.CalcEndEffectorPose(q).GetAsMatrix4()))
                for q in V.RandomConfigurations(tiago.model, 20, seed=17))
     assert 0.0 < diff < 1e-10
-    lines = [r.model.GetCompiledTaskKinematics().source.count("\n") for r in (exact, tiago)]
+    lines = [r.model.TaskKinematicsFunction().source.count("\n") for r in (exact, tiago)]
     assert lines[1] < 0.85 * lines[0], lines
 
 

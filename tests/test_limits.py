@@ -97,7 +97,7 @@ def test_generated_limited_control_equals_the_generic(wheel_pioneer):
     c = TaskSpaceController(wheel_pioneer, 4.0, 4.0, actuator_limits=True)
     assert c.actuator_limits == wheel_pioneer.ActuatorLimits()
     assert c.HasOutputPort("limit_scale")
-    fn = c.GetControlFunction()
+    fn = c.ControlFunction()
     ws = dyn.CreateWorkspace()
     rng = np.random.default_rng(2)
     scales = []

@@ -389,7 +389,7 @@ def CheckSymbolicEndEffectorPosition(model: MobileManipulatorModel, num: int = 1
 def CheckCompiledAgainstGeneric(model: MobileManipulatorModel, num: int = 200,
                                 seed: int = 8) -> CheckResult:
     """The generated float (r, B, Ḃη) equals the generic scalar implementation."""
-    f = model.GetCompiledTaskKinematics()
+    f = model.TaskKinematicsFunction()
     err = 0.0
     p, m = model.num_task_coordinates(), model.num_actuators()
     etas = RandomActuatorVelocities(model, num, seed)

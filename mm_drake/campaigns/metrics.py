@@ -117,7 +117,7 @@ def _MaxConditionNumber(model, result) -> float:
     """max over the samples of cond(B) = σ_max/σ_min of the task Jacobian B(q) (p × m): large
     near a singularity of the arm (σ_min → 0) and near one of the task's coordinates (an RPY
     pose at pitch ±π/2, where σ_max → ∞ while √det(B Bᵀ) grows)."""
-    task_kinematics = model.GetCompiledTaskKinematics()
+    task_kinematics = model.TaskKinematicsFunction()
     p, m = model.num_task_coordinates(), model.num_actuators()
     zeros = [0.0] * m
     worst = 0.0
@@ -279,7 +279,7 @@ def ModelErrorBound(scenario: Scenario, closed_loop: ClosedLoop, result: Simulat
     n, m = model.num_positions(), model.num_actuators()
     derivative = plant_dynamics.StateDerivativeFunction()
     workspace = plant_dynamics.CreateWorkspace()
-    task_kinematics = model.GetCompiledTaskKinematics()
+    task_kinematics = model.TaskKinematicsFunction()
     zeros = [0.0] * m
     d = np.empty_like(result.rddot_d)
     for k, (q, eta) in enumerate(zip(result.q.tolist(), result.eta.tolist())):

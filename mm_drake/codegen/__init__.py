@@ -31,7 +31,7 @@ from __future__ import annotations
 from mm_drake.codegen.compiled import (
     CACHE_DIR_VARIABLE,
     COMPILED_VARIABLE,
-    Compiled,
+    CFunction,
     CompiledCodeStatus,
     CompiledCodeUnavailableError,
     UseCompiledCode,
@@ -47,9 +47,9 @@ from mm_drake.codegen.generate import (
 )
 from mm_drake.codegen.source import (
     GENERATED_DIR_VARIABLE,
-    Compile,
     Emit,
     GeneratedSources,
+    PythonFunction,
     SourceKey,
     WriteGeneratedSources,
 )
@@ -62,8 +62,8 @@ __all__ = [
     "TRACE_MATH",
     "Cached",
     "CodeStructure",
-    "Compile",
-    "Compiled",
+    "PythonFunction",
+    "CFunction",
     "CompiledCodeStatus",
     "CompiledCodeUnavailableError",
     "Cond",

@@ -2,13 +2,13 @@
 Python, written in C, built with the C compiler Python itself was built with, and loaded as an
 extension module.
 
-:func:`Compiled` takes a traced :class:`~mm_drake.codegen.tracer.Tape` and the Python function
-generated from it (:func:`mm_drake.codegen.source.Compile`) and returns a callable that computes
-the same thing in C: one ``double`` per instruction, the same operations in the same order on
-IEEE doubles (no ``-ffast-math``, no contraction into fused multiply-adds, the C library's own
-``sin``, ``cos``, ... as Python's :mod:`math` calls them), so it returns the same bits as the
-Python function. The opaque calls (Drake's multibody functions) are made from C through the
-Python objects they are bound to, in program order.
+:func:`CFunction` takes a traced :class:`~mm_drake.codegen.tracer.Tape` and the Python function
+generated from it (:func:`mm_drake.codegen.source.PythonFunction`) and returns a callable that
+computes the same thing in C: one ``double`` per instruction, the same operations in the same
+order on IEEE doubles (no ``-ffast-math``, no contraction into fused multiply-adds, the C
+library's own ``sin``, ``cos``, ... as Python's :mod:`math` calls them), so it returns the
+same bits as the Python function. The opaque calls (Drake's multibody functions) are made from
+C through the Python objects they are bound to, in program order.
 
 Wherever Python would raise or behave differently from C, the compiled function does not
 decide: it hands the whole call to the generated Python function, which then raises (or
@@ -71,7 +71,7 @@ __all__ = [
     "COMPILED_VARIABLE",
     "CompiledCodeUnavailableError",
     "CompiledCodeStatus",
-    "Compiled",
+    "CFunction",
     "EmitC",
     "RebindCompiled",
     "UseCompiledCode",
@@ -282,7 +282,8 @@ def _Load(module_name, path):
 
 
 # ---- the front door ----------------------------------------------------------------------------
-def Compiled(tape: Tape, outputs: Any, python: Callable[..., Any]) -> Callable[..., Any] | None:
+def CFunction(tape: Tape, outputs: Any,
+              python: Callable[..., Any]) -> Callable[..., Any] | None:
     """The compiled counterpart of ``python`` (the function generated from ``tape`` returning
     ``outputs``), or None in mode "off" and, in mode "auto", where no C compiler or headers are
     found (or compiling failed: then with a warning). See the module docstring."""

@@ -32,9 +32,9 @@ from collections.abc import Callable, Hashable, Mapping, Sequence
 from types import SimpleNamespace
 from typing import Any, Protocol, TypeVar
 
-from mm_drake.codegen.compiled import Compiled, RebindCompiled
+from mm_drake.codegen.compiled import CFunction, RebindCompiled
 from mm_drake.codegen.counts import CountGeneration
-from mm_drake.codegen.source import Compile, RebindPython
+from mm_drake.codegen.source import PythonFunction, RebindPython
 from mm_drake.codegen.tracer import Tape
 
 __all__ = ["Cached", "CodeStructure", "Generated", "Parametrized", "Rebind", "Trace"]
@@ -61,7 +61,7 @@ def Trace(name: str, implementation: Callable, inputs: dict, *, bindings: dict |
     Returns:
         The generated function; it takes the arguments of ``inputs`` (sequences of floats of the
         given sizes, opaque objects) and returns the outputs as (nested) tuples of floats. It is
-        the generated Python function (:func:`~mm_drake.codegen.source.Compile`) or, unless
+        the generated Python function (:func:`~mm_drake.codegen.source.PythonFunction`) or, unless
         ``vectorized`` and where a C compiler is found (:mod:`mm_drake.codegen.compiled`, mode
         ``MM_DRAKE_COMPILED``), its compiled counterpart, which returns the same bits and hands
         the cases where Python would raise to the Python function. Either has ``code_key``,
@@ -74,10 +74,10 @@ def Trace(name: str, implementation: Callable, inputs: dict, *, bindings: dict |
     args = [tape.Opaque(arg) if size is None else tape.Input(arg, size)
             for arg, size in inputs.items()]
     outputs = implementation(tape, *args)
-    python = Compile(tape, outputs, doc, vectorized)
+    python = PythonFunction(tape, outputs, doc, vectorized)
     if vectorized:
         return python
-    return Compiled(tape, outputs, python) or python
+    return CFunction(tape, outputs, python) or python
 
 
 def Cached(owner: object, key: Hashable, build: Callable[[], _T]) -> _T:

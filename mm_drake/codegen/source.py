@@ -1,7 +1,7 @@
 """From a traced :class:`~mm_drake.codegen.tracer.Tape` to a Python function you can read and
 debug.
 
-:func:`Compile` writes the tape's live instructions as one straight-line Python function
+:func:`PythonFunction` writes the tape's live instructions as one straight-line Python function
 (``t<k> = <expression>`` per instruction, calls and guards in program order), compiles it under a
 file name of its own and registers the source with :mod:`linecache`, so that a traceback shows
 the generated lines, ``inspect.getsource`` returns them and ``pdb`` steps into them. Every
@@ -31,7 +31,7 @@ from mm_drake.codegen.tracer import Param, Tape, Var
 
 __all__ = [
     "GENERATED_DIR_VARIABLE",
-    "Compile",
+    "PythonFunction",
     "Emit",
     "GeneratedSources",
     "LiveValues",
@@ -245,7 +245,7 @@ def SourceKey(source: str) -> str:
     return hashlib.sha256(source.encode()).hexdigest()
 
 
-def Compile(tape: Tape, outputs: Any, doc: str = "",
+def PythonFunction(tape: Tape, outputs: Any, doc: str = "",
             vectorized: bool = False) -> Callable[..., Any]:
     """The function of :func:`Emit`'s source, compiled and registered (see the module
     docstring). The function's ``source`` and ``filename`` attributes hold its text and the

@@ -250,7 +250,7 @@ def SimulateContact(closed_loop: ContactClosedLoop, duration: float, *, q0: npt.
     plant_dynamics = robot.MakeDynamics()
     lam_fn = plant_dynamics.ConstraintForceFunction()
     ws_p = plant_dynamics.CreateWorkspace()
-    outputs = model.GetCompiledPlantOutputs()
+    outputs = model.PlantOutputsFunction()
     taus, errors, scales, rs, lams = [], [], [], [], []
     records = None
     if "record" in logs:
@@ -266,7 +266,7 @@ def SimulateContact(closed_loop: ContactClosedLoop, duration: float, *, q0: npt.
             rs.append(outputs(x[:n], x[n:])[1])
             lams.append(lam_fn(ws_p, x[:n], x[n:], tau))
     else:
-        control = controller.GetControlFunction()
+        control = controller.ControlFunction()
         ws = closed_loop.controller_dynamics.CreateWorkspace()
         for x, d in zip(X.tolist(), desired.tolist()):
             out = control(ws, x[:n], x[n:], d[:p], d[p:2 * p], d[2 * p:])

@@ -515,14 +515,15 @@ class ReducedDynamics:
             return [cls(float(v)) for v in arr]
         return arr.tolist() if kind is FLOAT else list(arr)
 
-    def _Ws(self, workspace):
+    def _WorkspaceOf(self, workspace):
         return self._dynamics.Workspace(workspace)
 
     def _Out(self, values):
         dtype = float if self._kind is FLOAT else object
         return np.array(values, dtype=dtype)
 
-    def _Run(self, q, fn):
+    def _NamingQ(self, q, fn):
+        """fn(), its non-positive-definite or singular-input error re-raised naming q."""
         try:
             return fn()
         except NotPositiveDefiniteError as e:
@@ -537,7 +538,7 @@ class ReducedDynamics:
         """(M(q), m(q, η)) of eq. 8: M = Sᵀ D S (m × m), m = Sᵀ (D Ṡη + C q̇ + g) (m,)."""
         q = self._Vector(q, self._n, "q")
         eta = self._Vector(eta, self._m, "eta")
-        M, m = ReducedMassAndBias(self._model, self._dynamics, self._Ws(workspace), q, eta,
+        M, m = ReducedMassAndBias(self._model, self._dynamics, self._WorkspaceOf(workspace), q, eta,
                                   self._kind)
         return self._Out(M), self._Out(m)
 
@@ -586,11 +587,11 @@ class ReducedDynamics:
         q = self._Vector(q, self._n, "q")
         eta = self._Vector(eta, self._m, "eta")
         tau = self._Vector(tau, self._m, "tau")
-        ws = self._Ws(workspace)
+        ws = self._WorkspaceOf(workspace)
         if self._kind is FLOAT:
-            x = self._Run(q, lambda: self.StateDerivativeFunction()(ws, q, eta, tau))
+            x = self._NamingQ(q, lambda: self.StateDerivativeFunction()(ws, q, eta, tau))
             return np.array(x[: self._n]), np.array(x[self._n:])
-        qdot, etadot, _ = self._Run(q, lambda: EtaDot(
+        qdot, etadot, _ = self._NamingQ(q, lambda: EtaDot(
             self._model, self._dynamics, self._E, ws, q, eta, tau, self._kind))
         return self._Out(qdot), self._Out(etadot)
 
@@ -611,11 +612,11 @@ class ReducedDynamics:
         q = self._Vector(q, self._n, "q")
         eta = self._Vector(eta, self._m, "eta")
         a = self._Vector(a, self._m, "a")
-        ws = self._Ws(workspace)
+        ws = self._WorkspaceOf(workspace)
         if self._kind is FLOAT:
-            return np.array(self._Run(q, lambda: self.InverseDynamicsTorqueFunction()(
+            return np.array(self._NamingQ(q, lambda: self.InverseDynamicsTorqueFunction()(
                 ws, q, eta, a)))
-        return self._Out(self._Run(q, lambda: InverseDynamicsTorque(
+        return self._Out(self._NamingQ(q, lambda: InverseDynamicsTorque(
             self._model, self._dynamics, self._E, ws, q, eta, a, self._kind)))
 
     # ---- eq. 7 with its constraints -------------------------------------------------------
@@ -628,8 +629,8 @@ class ReducedDynamics:
         q = self._Vector(q, self._n, "q")
         qdot = self._Vector(qdot, self._n, "qdot")
         tau = self._Vector(tau, self._m, "tau")
-        qddot, lam = self._Run(q, lambda: ConstrainedDynamics(
-            self._model, self._dynamics, self._E, self._Ws(workspace), q, qdot, tau,
+        qddot, lam = self._NamingQ(q, lambda: ConstrainedDynamics(
+            self._model, self._dynamics, self._E, self._WorkspaceOf(workspace), q, qdot, tau,
             self._kind))
         return self._Out(qddot), self._Out(lam)
 
@@ -640,11 +641,11 @@ class ReducedDynamics:
         q = self._Vector(q, self._n, "q")
         eta = self._Vector(eta, self._m, "eta")
         tau = self._Vector(tau, self._m, "tau")
-        ws = self._Ws(workspace)
+        ws = self._WorkspaceOf(workspace)
         if self._kind is FLOAT:
-            return np.array(self._Run(q, lambda: self.ConstraintForceFunction()(
+            return np.array(self._NamingQ(q, lambda: self.ConstraintForceFunction()(
                 ws, q, eta, tau)), dtype=float)
-        return self._Out(self._Run(q, lambda: ConstraintForce(
+        return self._Out(self._NamingQ(q, lambda: ConstraintForce(
             self._model, self._dynamics, self._E, ws, q, eta, tau, self._kind)))
 
     def CalcConstraintVelocityRate(self, q: npt.ArrayLike, qdot: npt.ArrayLike) -> np.ndarray:

@@ -146,7 +146,7 @@ class MobileManipulatorModel:
         """Raises ValueError if a float q is outside :meth:`position_limits`, naming the
         coordinate, its value and its limits (e.g. an initial condition with the steering past
         its stop)."""
-        q, kind = self._Q(q)
+        q, kind = self._CheckedQ(q)
         if kind != ScalarKind.FLOAT:
             raise ValueError(f"CheckPositionLimits needs a float q; got {kind}")
         lower, upper = self.position_limits()
@@ -234,7 +234,7 @@ class MobileManipulatorModel:
             )
 
     # ---- inputs -------------------------------------------------------------------------
-    def _Q(self, q):
+    def _CheckedQ(self, q):
         return AsVector(q, self._n, "q")
 
     def _QEta(self, q, eta):
@@ -260,7 +260,7 @@ class MobileManipulatorModel:
 
     def CalcA(self, q: npt.ArrayLike) -> np.ndarray:
         """A(q) (n x k): the constraints A(q)^T q̇ = 0 (eq. 7; eq. 12 for the paper's robot)."""
-        q, kind = self._Q(q)
+        q, kind = self._CheckedQ(q)
         sin, cos = SinCosFor(kind)
         if self._k == 0:
             return np.zeros((self._n, 0)) if kind == ScalarKind.FLOAT else np.empty(
@@ -295,7 +295,7 @@ class MobileManipulatorModel:
 
     def CalcS(self, q: npt.ArrayLike) -> np.ndarray:
         """S(q) (n x m) = blockdiag(S_b(q), I): q̇ = S(q) η (eqs. 2 and 6)."""
-        q, kind = self._Q(q)
+        q, kind = self._CheckedQ(q)
         return ToArray(self.SRows(q, kind), kind)
 
     def CalcSdot(self, q: npt.ArrayLike, eta: npt.ArrayLike) -> np.ndarray:
@@ -313,7 +313,7 @@ class MobileManipulatorModel:
 
     # ---- forward kinematics and the geometric Jacobian ---------------------------------
     def _ChainQ(self, q):
-        q, kind = self._Q(q)
+        q, kind = self._CheckedQ(q)
         return q[: self._n_chain], kind
 
     def CalcFramePoses(self, q: npt.ArrayLike) -> list[RigidTransform_]:
@@ -349,7 +349,7 @@ class MobileManipulatorModel:
 
     def CalcPosture(self, q: npt.ArrayLike) -> np.ndarray:
         """r = f(q) (eq. 4), shape (p,)."""
-        q, kind = self._Q(q)
+        q, kind = self._CheckedQ(q)
         d = self._Point(q, None, kind)
         return ToArray(self._task.CalcPosture(d["R"], d["p"], kind.atan2, kind.sqrt), kind)
 
@@ -364,7 +364,7 @@ class MobileManipulatorModel:
         """J_r = ∂f/∂q (p x n), the task posture's Jacobian w.r.t. q̇ (eq. 5). For a task with
         rotation rows (``"pose_so3"``) those rows are the angular-velocity rows J_ω of the
         geometric Jacobian (ṙ = J_r q̇ is then E's spatial velocity, not d/dt r)."""
-        q, kind = self._Q(q)
+        q, kind = self._CheckedQ(q)
         return ToArray(self._JrRows(self._Point(q, None, kind), kind), kind)
 
     def BRows(self, q: Sequence[Scalar], kind: ScalarKind) -> list[list[Scalar]]:
@@ -373,7 +373,7 @@ class MobileManipulatorModel:
 
     def CalcB(self, q: npt.ArrayLike) -> np.ndarray:
         """B(q) = J_r(q) S(q) (p x m): ṙ = B(q) η (eq. 6)."""
-        q, kind = self._Q(q)
+        q, kind = self._CheckedQ(q)
         Jr = self._JrRows(self._Point(q, None, kind), kind)
         return ToArray(MatMul(Jr, self.SRows(q, kind)), kind)
 
@@ -575,7 +575,7 @@ class MobileManipulatorModel:
             [Variable(s) for s in self.position_names()],
             [Variable(s) for s in self.actuator_velocity_names()]))
 
-    def GetCompiledTaskKinematics(self) -> Callable[..., tuple]:
+    def TaskKinematicsFunction(self) -> Callable[..., tuple]:
         """The float function ``f(q, eta) -> (r, B, Ḃη)`` generated from this model's one
         implementation (:meth:`CalcTaskKinematics` traced, see :mod:`mm_drake.codegen`): the
         same quantities with no input checks, as tuples (r: p, B: p·m row-major, Ḃη: p)."""
@@ -591,7 +591,7 @@ class MobileManipulatorModel:
 
         return Cached(self, "task_kinematics", Build)
 
-    def GetCompiledConfigurationKinematics(self) -> Callable[..., tuple]:
+    def ConfigurationKinematicsFunction(self) -> Callable[..., tuple]:
         """The float function ``f(q, eta) -> (S, Ṡη)`` (S row-major n·m, Ṡη of size n),
         generated from :meth:`CalcS` and :meth:`CalcSdot` (no input checks)."""
         def Build():
@@ -606,7 +606,7 @@ class MobileManipulatorModel:
 
         return Cached(self, "configuration_kinematics", Build)
 
-    def GetCompiledPlantOutputs(self) -> Callable[..., tuple]:
+    def PlantOutputsFunction(self) -> Callable[..., tuple]:
         """The float function ``f(q, eta) -> (q̇, r, ṙ)`` generated from :meth:`CalcQdot`,
         :meth:`CalcPosture` and :meth:`CalcPostureVelocity` (no input checks)."""
         def Build():

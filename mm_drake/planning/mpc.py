@@ -463,7 +463,7 @@ class RecedingHorizonQp:
         self.dt = options.dt
         self.dynamics = robot.MakeDynamics()
         self._tau_fn = self.dynamics.InverseDynamicsTorqueFunction()
-        self._config_fn = model.GetCompiledConfigurationKinematics()
+        self._config_fn = model.ConfigurationKinematicsFunction()
         limits = options.limits if options.limits is not None else robot.ActuatorLimits()
         if tuple(limits.names) != tuple(model.actuator_velocity_names()):
             raise ValueError(f"MpcOptions.limits are for the actuators {list(limits.names)}; "
@@ -553,7 +553,7 @@ class RecedingHorizonQp:
         """Whether :meth:`_FrameAndJacobian` gives ``CalcJacobian``'s J at random q (every
         coordinate a base's, an actuator's own or outside the chain's motion)."""
         model, n, m = self.model, self.n, self.m
-        self._task_fn = model.GetCompiledTaskKinematics()
+        self._task_fn = model.TaskKinematicsFunction()
         self._zero_eta = [0.0] * m
         rng = np.random.default_rng(2)
         S = np.array(self._config_fn(rng.uniform(-1, 1, n).tolist(), self._zero_eta)[0]

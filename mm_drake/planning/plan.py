@@ -348,7 +348,7 @@ class PlanPostureTrajectory(DesiredTrajectory):
                          f"{plan.num_knots} knots, hold={bool(hold)})")
         self._plan = plan
         self._spline = plan.StateTrajectory()
-        self._kinematics = plan.robot.model.GetCompiledTaskKinematics()
+        self._kinematics = plan.robot.model.TaskKinematicsFunction()
 
     def _Eval3Inside(self, t):
         v = _Rows(self._plan, self._spline, self._kinematics, t)
@@ -372,7 +372,7 @@ class PlanPoseTrajectory(PoseTrajectory):
                          f"{plan.num_knots} knots, hold={bool(hold)})")
         self._plan = plan
         self._spline = plan.StateTrajectory()
-        self._kinematics = plan.robot.model.GetCompiledTaskKinematics()
+        self._kinematics = plan.robot.model.TaskKinematicsFunction()
 
     def StackedRowsFunction(self) -> Callable[[Sequence[float]], list]:
         """The rows at a float time (``f((t,)) -> 18 floats``), from the plan's state."""

@@ -173,7 +173,7 @@ class ClosedLoop:
         tau = records["tau"][index]
         errors = TaskErrorsFunction(self.controller.law)
         lam_fn = self.plant_dynamics.ConstraintForceFunction()
-        kin = model.GetCompiledPlantOutputs()
+        kin = model.PlantOutputsFunction()
         ws_p = self.plant_dynamics.CreateWorkspace()
         err, rate, w, lam, r, rdot = [], [], [], [], [], []
         for x, d, t in zip(X.tolist(), desired.tolist(), tau.tolist()):

@@ -435,7 +435,7 @@ def TaskSpaceController_(T):
             """The eigenvalues eq. 10 prescribes."""
             return self._law.PredictedTaskEigenvalues()
 
-        def GetControlFunction(self) -> Callable[..., tuple]:
+        def ControlFunction(self) -> Callable[..., tuple]:
             """The float function the "tau" output runs, generated from
             :func:`TaskSpaceControl`: ``f(workspace, q, eta, r_d, rdot_d, rddot_d) -> (τ, r̃,
             r̃̇, w, λ², a, s)`` on sequences of floats (not checked; ``workspace`` from

@@ -111,7 +111,7 @@ def MobileManipulatorPlant_(T):
         Scalar types: ``ToAutoDiffXd()`` and ``ToSymbolic()`` work. A float plant's
         derivatives and outputs run functions generated from the equations' one
         implementation (``ReducedDynamics.StateDerivativeFunction`` and the model's
-        ``GetCompiledPlantOutputs``); the other scalar types run that implementation itself.
+        ``PlantOutputsFunction``); the other scalar types run that implementation itself.
         Each Context of the plant holds its own multibody workspace (a cache entry), so
         simulations of one diagram in several threads do not interfere.
 
@@ -153,7 +153,7 @@ def MobileManipulatorPlant_(T):
             if T is float:
                 self._derivatives_fn = self._dynamics.StateDerivativeFunction()
                 self._lambda_fn = self._dynamics.ConstraintForceFunction()
-                self._outputs_fn = model.GetCompiledPlantOutputs()
+                self._outputs_fn = model.PlantOutputsFunction()
 
         def _construct_copy(self, other: MobileManipulatorPlant_,
                             converter: SystemScalarConverter | None = None) -> None:
