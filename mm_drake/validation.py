@@ -18,12 +18,20 @@ from collections.abc import Iterable
 
 import numpy as np
 
-__all__ = ["CheckKeywords", "CheckedKeywords", "FiniteArray", "FiniteVector", "NonNegative",
-           "Positive", "RealNumber", "UnknownArgumentError"]
+__all__ = ["Boolean", "CheckKeywords", "CheckedKeywords", "FiniteArray", "FiniteVector",
+           "NonNegative", "Positive", "RealNumber", "UnknownArgumentError"]
 
 
 def _Prefix(owner: str) -> str:
     return f"{owner}: " if owner else ""
+
+
+def Boolean(name: str, value: object, *, owner: str = "") -> bool:
+    """``value`` as a bool: True or False (numpy's included), nothing else (not 0, 1 or
+    ``"yes"``)."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{_Prefix(owner)}{name} must be True or False; got {value!r}")
+    return bool(value)
 
 
 def RealNumber(name: str, value: object, unit: str = "", *, owner: str = "",

@@ -77,7 +77,7 @@ import numpy as np
 
 from mm_drake.control.qp_solvers import QP_SOLVERS, MakeQpSolver
 from mm_drake.control.qp_terms import QpLayout, QpProblemFunction
-from mm_drake.validation import NonNegative, Positive
+from mm_drake.validation import Boolean, NonNegative, Positive
 
 if TYPE_CHECKING:
     from collections.abc import Callable, Sequence
@@ -94,6 +94,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "CONSTRAINT_GROUPS",
+    "CheckWorldOptions",
     "DEFAULT_CONTROL_PERIOD",
     "FrictionBudget",
     "QpOptions",
@@ -217,6 +218,28 @@ class FrictionBudget:
         return np.array(rows_lambda), np.array(rows_tau), np.array(bounds)
 
 
+def CheckWorldOptions(options: object, owner: str) -> None:
+    """The checks the QP's and the planner's options share, on a frozen dataclass ``options``
+    (``QpOptions``, ``PlanOptions``): ``efforts``, ``speeds``, ``joint_limits`` and
+    ``distances`` each True or False; ``friction`` None, a :class:`FrictionBudget` or a table
+    of its fields (then replaced by the budget it describes); ``minimum_distance`` > 0 [m] and
+    ``influence_distance`` > it [m]. A ValueError names ``owner``, the field and the value."""
+    for name in ("efforts", "speeds", "joint_limits", "distances"):
+        object.__setattr__(options, name, Boolean(name, getattr(options, name), owner=owner))
+    friction = options.friction
+    if isinstance(friction, dict):
+        friction = FrictionBudget(**friction)
+        object.__setattr__(options, "friction", friction)
+    if friction is not None and not isinstance(friction, FrictionBudget):
+        raise ValueError(f"{owner}: friction must be None or a FrictionBudget; got "
+                         f"{friction!r}")
+    Positive("minimum_distance", options.minimum_distance, "m", owner=owner)
+    Positive("influence_distance", options.influence_distance, "m", owner=owner)
+    if options.influence_distance <= options.minimum_distance:
+        raise ValueError(f"{owner}: influence_distance ({options.influence_distance!r} m) "
+                         f"must exceed minimum_distance ({options.minimum_distance!r} m)")
+
+
 @dataclass(frozen=True)
 class QpOptions:
     """The options of the whole-body QP controller (one frozen value; :meth:`AsDict` /
@@ -269,22 +292,7 @@ class QpOptions:
     def __post_init__(self):
         owner = "QpOptions"
         Positive("period", self.period, "s", owner=owner)
-        for name in ("efforts", "speeds", "joint_limits", "distances"):
-            if not isinstance(getattr(self, name), (bool, np.bool_)):
-                raise ValueError(f"{owner}: {name} must be True or False; got "
-                                 f"{getattr(self, name)!r}")
-        friction = self.friction
-        if isinstance(friction, dict):
-            friction = FrictionBudget(**friction)
-            object.__setattr__(self, "friction", friction)
-        if friction is not None and not isinstance(friction, FrictionBudget):
-            raise ValueError(f"{owner}: friction must be None or a FrictionBudget; got "
-                             f"{friction!r}")
-        Positive("minimum_distance", self.minimum_distance, "m", owner=owner)
-        Positive("influence_distance", self.influence_distance, "m", owner=owner)
-        if self.influence_distance <= self.minimum_distance:
-            raise ValueError(f"{owner}: influence_distance ({self.influence_distance!r} m) "
-                             f"must exceed minimum_distance ({self.minimum_distance!r} m)")
+        CheckWorldOptions(self, owner)
         if (isinstance(self.max_distance_pairs, bool)
                 or not isinstance(self.max_distance_pairs, (int, np.integer))
                 or self.max_distance_pairs < 1):

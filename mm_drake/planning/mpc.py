@@ -100,7 +100,13 @@ from mm_drake.planning.problem import BaseGoal, EndEffectorGoal
 from mm_drake.planning.transcription import GoalRows
 from mm_drake.systems.sampled import ReadRecords, RecordLayout
 from mm_drake.systems.workspace import DeclareScratch
-from mm_drake.validation import CheckedKeywords, FiniteVector, NonNegative, Positive
+from mm_drake.validation import (
+    Boolean,
+    CheckedKeywords,
+    FiniteVector,
+    NonNegative,
+    Positive,
+)
 
 if TYPE_CHECKING:
     from collections.abc import Sequence
@@ -129,12 +135,6 @@ OBSTACLE_STATE_SIZE = 7
 RELAXED_SLACK = 1e-6
 #: The room [m, rad, m/s, rad/s] a bound that braking meets keeps.
 _EPS = 1e-9
-
-
-def _Bool(owner, name, value):
-    if not isinstance(value, (bool, np.bool_)):
-        raise ValueError(f"{owner}: {name} must be True or False; got {value!r}")
-    return bool(value)
 
 
 @CheckedKeywords
@@ -225,7 +225,7 @@ class MpcOptions:
                            float(a[0]) if np.ndim(self.acceleration_limits) == 0
                            else tuple(a.tolist()))
         for name in ("efforts", "speeds", "joint_limits", "distances"):
-            object.__setattr__(self, name, _Bool(owner, name, getattr(self, name)))
+            object.__setattr__(self, name, Boolean(name, getattr(self, name), owner=owner))
         if self.limits is not None and not isinstance(self.limits, ActuatorLimits):
             raise ValueError(f"{owner}: limits must be None or an ActuatorLimits; got "
                              f"{self.limits!r}")

@@ -18,11 +18,17 @@ from typing import TYPE_CHECKING
 import numpy as np
 from pydrake.math import RigidTransform
 
-from mm_drake.control.qp import FrictionBudget
+from mm_drake.control.qp import CheckWorldOptions, FrictionBudget
 from mm_drake.dynamics.limits import ActuatorLimits
 from mm_drake.kinematics.scalar import FLOAT
 from mm_drake.kinematics.so3 import LogSO3
-from mm_drake.validation import CheckedKeywords, FiniteVector, NonNegative, Positive
+from mm_drake.validation import (
+    Boolean,
+    CheckedKeywords,
+    FiniteVector,
+    NonNegative,
+    Positive,
+)
 
 if TYPE_CHECKING:
     from mm_drake.kinematics.model import MobileManipulatorModel
@@ -40,12 +46,6 @@ OBJECTIVES = ("time", "effort", "sum")
 #: IPOPT did not converge (``mm_drake.planning.planner.SOLVER_ORDER``; a program with many
 #: distance rows per point, e.g. TIAGo beside a box, is solved far faster by ``"snopt"``).
 PLAN_SOLVERS = ("auto", "snopt", "ipopt")
-
-
-def _Bool(owner, name, value):
-    if not isinstance(value, (bool, np.bool_)):
-        raise ValueError(f"{owner}: {name} must be True or False; got {value!r}")
-    return bool(value)
 
 
 @CheckedKeywords
@@ -85,7 +85,7 @@ class EndEffectorGoal:
         NonNegative("rotation_tolerance", self.rotation_tolerance, "rad", owner=owner)
         object.__setattr__(self, "position_tolerance", float(self.position_tolerance))
         object.__setattr__(self, "rotation_tolerance", float(self.rotation_tolerance))
-        object.__setattr__(self, "rest", _Bool(owner, "rest", self.rest))
+        object.__setattr__(self, "rest", Boolean("rest", self.rest, owner=owner))
 
     kind = "end_effector"
 
@@ -134,7 +134,7 @@ class BaseGoal:
             "position_tolerance", self.position_tolerance, "m", owner=owner))
         object.__setattr__(self, "heading_tolerance", NonNegative(
             "heading_tolerance", self.heading_tolerance, "rad", owner=owner))
-        object.__setattr__(self, "rest", _Bool(owner, "rest", self.rest))
+        object.__setattr__(self, "rest", Boolean("rest", self.rest, owner=owner))
 
     kind = "base"
 
@@ -270,20 +270,7 @@ class PlanOptions:
                              f"{self.max_duration!r}] s")
         NonNegative("time_weight", self.time_weight, "1/s", owner=owner)
         NonNegative("effort_weight", self.effort_weight, owner=owner)
-        for name in ("efforts", "speeds", "joint_limits", "distances"):
-            object.__setattr__(self, name, _Bool(owner, name, getattr(self, name)))
-        friction = self.friction
-        if isinstance(friction, dict):
-            friction = FrictionBudget(**friction)
-            object.__setattr__(self, "friction", friction)
-        if friction is not None and not isinstance(friction, FrictionBudget):
-            raise ValueError(f"{owner}: friction must be None or a FrictionBudget; got "
-                             f"{friction!r}")
-        Positive("minimum_distance", self.minimum_distance, "m", owner=owner)
-        Positive("influence_distance", self.influence_distance, "m", owner=owner)
-        if self.influence_distance <= self.minimum_distance:
-            raise ValueError(f"{owner}: influence_distance ({self.influence_distance!r} m) "
-                             f"must exceed minimum_distance ({self.minimum_distance!r} m)")
+        CheckWorldOptions(self, owner)
         pairs = tuple(tuple(p) for p in self.self_collision_pairs)
         if any(len(p) != 2 or not all(isinstance(x, str) for x in p) for p in pairs):
             raise ValueError(f"{owner}: self_collision_pairs must be pairs of link names; got "
