@@ -204,3 +204,16 @@ def test_within_the_budget_the_qp_changes_nothing(tiago_wheels):
     assert not records["active"].any()
     rel = np.max(np.abs(records["tau"] - records["tau_law"])) / np.max(np.abs(records["tau_law"]))
     assert rel <= 1e-6, rel
+
+
+def test_wheel_loads_of_a_robot_without_ground_geometry_say_what_to_give():
+    """The paper's Pioneer preset has no collision geometry to stand on: WheelLoads refuses it
+    by name and points to FrictionBudget(normal_load=...) (it used to fail on an attribute only
+    robots read by FromUrdf have)."""
+    from mm_drake.robots import PioneerCyton5Dof
+    from mm_drake.robots.stance import BaseSupport
+
+    pioneer = PioneerCyton5Dof(wheel_level=True)
+    assert BaseSupport(pioneer) is None
+    with pytest.raises(ValueError, match=r"no round collision geometry.*normal_load"):
+        WheelLoads(pioneer)

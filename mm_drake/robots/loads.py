@@ -93,7 +93,7 @@ class WheelLoads:
         if support is None:
             raise ValueError(f"{robot.name!r} has no round collision geometry rigid with its "
                              "base to stand on; give FrictionBudget(normal_load=...)")
-        description = robot.description
+        description = robot.Description()
         wheel_links = [description.joints[j].child for j in wheel_joints]
         # One contact per link (a wheel's cylinder gives both ends of its lowest line: one
         # contact patch, one spring, at their middle).

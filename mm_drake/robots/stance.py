@@ -148,9 +148,9 @@ def BaseSupport(robot: UrdfRobot, q: np.ndarray | None = None) -> SupportPolygon
     found, or the robot has no plant (a car-like base; see the module docstring)."""
     from pydrake.multibody.tree import JointIndex
 
-    if not robot.has_dynamics:
+    if not getattr(robot, "has_dynamics", True):
         return None  # no plant: a car-like base's steering angle has no joint
-    description = robot.description
+    description = robot.Description()
     plant = robot.MakeMultibodyPlant()
     context = plant.CreateDefaultContext()
     q = HomeConfiguration(robot) if q is None else np.asarray(q, dtype=float)
