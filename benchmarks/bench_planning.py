@@ -90,12 +90,10 @@ def Plans(names: list[str]) -> None:
           "cold solution):", flush=True)
     for name in names:
         robot, options, Solve = PLANS[name]()
-        model = robot.model
-        n, m = model.num_positions(), model.num_actuators()
-        variables = 1 + options.knots * (n + 2 * m)
         start = time.perf_counter()
         cold = Solve()
         cold_s = time.perf_counter() - start
+        variables = cold.num_variables
         start = time.perf_counter()
         warm = Solve(cold)
         warm_s = time.perf_counter() - start

@@ -1495,9 +1495,7 @@ def _PlanReport(plan) -> list[str]:
     from mm_drake.planning.transcription import GoalRows
 
     model = plan.robot.model
-    n, m = model.num_positions(), model.num_actuators()
-    # The transcription's variables: h, and per knot the state (q, η) and the input.
-    variables = 1 + plan.num_knots * (n + 2 * m)
+    variables = plan.num_variables
     tried = "; ".join(a.Words() for a in plan.attempts) or "no attempt recorded"
     lines = [_Line("solver (every attempt)", tried),
              _Line("status", plan.status),

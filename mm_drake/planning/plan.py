@@ -117,6 +117,13 @@ class Plan:
         return len(self.times)
 
     @property
+    def num_variables(self) -> int:
+        """The transcription's decision variables: the time step h and, per knot, the state
+        (q, η) and the input (τ or η̇): 1 + N (n + 2 m)."""
+        model = self.robot.model
+        return 1 + self.num_knots * (model.num_positions() + 2 * model.num_actuators())
+
+    @property
     def status(self) -> str:
         """The kept attempt's status (Drake's ``SolutionResult`` name)."""
         return self.attempts[-1].status if self.attempts else "unknown"
