@@ -94,6 +94,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "CONSTRAINT_GROUPS",
+    "CheckDistances",
     "CheckWorldOptions",
     "DEFAULT_CONTROL_PERIOD",
     "FrictionBudget",
@@ -233,11 +234,17 @@ def CheckWorldOptions(options: object, owner: str) -> None:
     if friction is not None and not isinstance(friction, FrictionBudget):
         raise ValueError(f"{owner}: friction must be None or a FrictionBudget; got "
                          f"{friction!r}")
-    Positive("minimum_distance", options.minimum_distance, "m", owner=owner)
-    Positive("influence_distance", options.influence_distance, "m", owner=owner)
-    if options.influence_distance <= options.minimum_distance:
-        raise ValueError(f"{owner}: influence_distance ({options.influence_distance!r} m) "
-                         f"must exceed minimum_distance ({options.minimum_distance!r} m)")
+    CheckDistances(options.minimum_distance, options.influence_distance, owner)
+
+
+def CheckDistances(minimum_distance: float, influence_distance: float, owner: str) -> None:
+    """``minimum_distance`` > 0 [m] and ``influence_distance`` > it [m] (the distance rows'
+    pair, in the QP's, the planner's and the MPC's options); a ValueError names ``owner``."""
+    Positive("minimum_distance", minimum_distance, "m", owner=owner)
+    Positive("influence_distance", influence_distance, "m", owner=owner)
+    if influence_distance <= minimum_distance:
+        raise ValueError(f"{owner}: influence_distance ({influence_distance!r} m) "
+                         f"must exceed minimum_distance ({minimum_distance!r} m)")
 
 
 @dataclass(frozen=True)

@@ -92,6 +92,7 @@ from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import LogVectorOutput
 
 from mm_drake.control.limits import ScaleToEffortLimits
+from mm_drake.control.qp import CheckDistances
 from mm_drake.control.qp_solvers import QP_SOLVERS, MakeQpSolver
 from mm_drake.dynamics.limits import ActuatorLimits
 from mm_drake.kinematics.scalar import FLOAT
@@ -233,11 +234,7 @@ class MpcOptions:
         if not 0.0 <= NonNegative("speed_margin", self.speed_margin, owner=owner) < 1.0:
             raise ValueError(f"{owner}: speed_margin must be in [0, 1); got "
                              f"{self.speed_margin!r}")
-        Positive("minimum_distance", self.minimum_distance, "m", owner=owner)
-        Positive("influence_distance", self.influence_distance, "m", owner=owner)
-        if self.influence_distance <= self.minimum_distance:
-            raise ValueError(f"{owner}: influence_distance ({self.influence_distance!r} m) "
-                             f"must exceed minimum_distance ({self.minimum_distance!r} m)")
+        CheckDistances(self.minimum_distance, self.influence_distance, owner)
         Positive("distance_penalty", self.distance_penalty, owner=owner)
         if self.collision_geometry not in ("convex_hull", "spheres"):
             raise ValueError(f"{owner}: collision_geometry must be 'convex_hull' or 'spheres'; "
