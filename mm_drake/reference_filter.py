@@ -52,7 +52,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from mm_drake.codegen import Cached, Trace
+from mm_drake.codegen import Generated
 from mm_drake.kinematics.scalar import FLOAT, TRACE, Dual, DualOf, Tangent
 from mm_drake.kinematics.so3 import ExpSO3, LeftJacobianInverseSO3, LeftJacobianSO3, LogSO3
 from mm_drake.trajectories import DesiredTrajectory
@@ -171,17 +171,16 @@ def FilterRows(chart: Sequence[Scalar], u: Sequence[Scalar], frequency: Scalar, 
 def _Functions(p: int, rotation_rows: tuple) -> tuple:
     """(chart, rows): the float functions generated from :func:`FilterChart` and
     :func:`FilterRows` for p coordinates with these rotation rows."""
-    def Build():
-        chart = Trace(f"reference_filter_chart_{p}", lambda tape, r, R, rdot, u: FilterChart(
-            r, R, rdot, u, rotation_rows, TRACE), {"r": p, "R": 9, "rdot": p, "u": p},
-            doc="the start of a reference-filter segment, generated from FilterChart")
-        rows = Trace(f"reference_filter_rows_{p}", lambda tape, chart, u, w, tau: FilterRows(
-            chart, u, w[0], tau[0], rotation_rows, TRACE),
-            {"chart": 2 * p + 9, "u": p, "w": 1, "tau": 1},
-            doc="the reference filter's output in a segment, generated from FilterRows")
-        return chart, rows
-
-    return Cached(_GENERATED, ("filter", p, rotation_rows), Build)
+    chart = Generated(_GENERATED, f"reference_filter_chart_{p}",
+                      lambda tape, r, R, rdot, u: FilterChart(r, R, rdot, u, rotation_rows, TRACE),
+                      {"r": p, "R": 9, "rdot": p, "u": p}, given=(rotation_rows,),
+                      doc="the start of a reference-filter segment, generated from FilterChart")
+    rows = Generated(_GENERATED, f"reference_filter_rows_{p}",
+                     lambda tape, chart, u, w, tau: FilterRows(chart, u, w[0], tau[0],
+                                                               rotation_rows, TRACE),
+                     {"chart": 2 * p + 9, "u": p, "w": 1, "tau": 1}, given=(rotation_rows,),
+                     doc="the reference filter's output in a segment, generated from FilterRows")
+    return chart, rows
 
 
 # ---- the trajectory ---------------------------------------------------------------------------

@@ -196,12 +196,13 @@ def test_environment_variable_writes_real_files_that_tracebacks_name(tmp_path):
 
 
 def test_generated_dynamics_name_their_origin(dynamics):
-    # The plant's state derivative is traced from reduced.EtaDot: its source says so; with the
-    # rigid-body tree (the default) it holds the tree's algorithms and reads only the mass scale
-    # from the workspace, with Drake's calls it calls Drake once through the workspace.
+    # The plant's state derivative is traced from reduced.StateDerivative (eq. 8's EtaDot): its
+    # source says so; with the rigid-body tree (the default) it holds the tree's algorithms and
+    # reads only the mass scale from the workspace, with Drake's calls it calls Drake once
+    # through the workspace.
     fn = dynamics.StateDerivativeFunction()
     assert dynamics.multibody_dynamics.rigid_body_terms == "tree"
-    assert "generated from reduced.EtaDot" in fn.source
+    assert "generated from reduced.StateDerivative" in fn.source
     assert fn.source.count("_mass_scale(ws") == 1
     assert "_mass_matrix_and_inverse_dynamics(" not in fn.source
     assert "raise NotPositiveDefiniteError(" in fn.source

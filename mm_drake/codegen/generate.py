@@ -172,13 +172,13 @@ def _CheckClosure(name, implementation, owner, given):
 
 def Generated(owner: object, name: str, implementation: Callable, inputs: dict, *,
               given: Sequence[object] = (), parametrized: Mapping[str, Parametrized] | None = None,
-              bindings: dict | None = None, doc: str = "") -> Callable:
+              bindings: dict | None = None, doc: str = "", vectorized: bool = False) -> Callable:
     """The float function ``name`` generated from ``implementation`` (:func:`Trace`), traced
     once per ``owner`` and structure (see the module docstring).
 
     Args:
         owner: whose memo holds the function (a model: its constants are in the code).
-        name, inputs, bindings, doc: as :func:`Trace`.
+        name, inputs, bindings, doc, vectorized: as :func:`Trace`.
         implementation: called as ``implementation(tape, *args, *objects)``: ``args`` those of
             ``inputs``, then, for each entry of ``parametrized``, the object with traced
             parameters (``WithParameters``).
@@ -200,7 +200,7 @@ def Generated(owner: object, name: str, implementation: Callable, inputs: dict, 
     """
     parametrized = dict(parametrized or {})
     _CheckClosure(name, implementation, owner, given)
-    key = (name, implementation.__module__, implementation.__qualname__,
+    key = (name, vectorized, implementation.__module__, implementation.__qualname__,
            tuple(CodeStructure(g) for g in given),
            tuple((arg, CodeStructure(obj), len(obj.parameters))
                  for arg, obj in parametrized.items()))
@@ -211,7 +211,8 @@ def Generated(owner: object, name: str, implementation: Callable, inputs: dict, 
                        for arg, obj in parametrized.items()]
             return implementation(tape, *args, *objects)
 
-        return Trace(name, Implementation, inputs, bindings=bindings, doc=doc)
+        return Trace(name, Implementation, inputs, bindings=bindings, doc=doc,
+                     vectorized=vectorized)
 
     fn = Cached(owner, key, Build)
     values = {arg: tuple(float(x) for x in obj.parameters) for arg, obj in parametrized.items()}

@@ -593,7 +593,7 @@ class MultibodyDynamics:
                     x[:n], x[n:], vdot, TRACE, gravity=self._gravity,
                     mass_scale=_TracedMassScale(workspace))
             name = "_mass_matrix_and_inverse_dynamics"
-            tape.Bind(name, _FLOAT_CALLS[name][self._identity, self._gravity])
+            tape.Bind(name, _MassMatrixAndInverseDynamicsCall)
             out = tape.Call(name, [workspace, x, vdot], n * n + n, rows=[n] * (n + 1))
             # D is symmetric: use its upper triangle only (Drake's is symmetric to round-off).
             D = [[out[min(i, j) * n + max(i, j)] for j in range(n)] for i in range(n)]
@@ -625,7 +625,7 @@ class MultibodyDynamics:
                                                   gravity=self._gravity,
                                                   mass_scale=_TracedMassScale(workspace))
             name = "_inverse_dynamics"
-            tape.Bind(name, _FLOAT_CALLS[name][self._identity, self._gravity])
+            tape.Bind(name, _InverseDynamicsCall)
             return tape.Call(name, [workspace, x, vdot], self._n)
         ws = workspace
         if self._rigid_body_terms == "tree" and self._scalar_type is float:
@@ -858,85 +858,18 @@ def _InverseDynamicsTerm(ws, vdot):
     return b
 
 
-# The calls of traced code on floats, one per (q order, gravity) case, each with only the work
-# its case needs.
-_array = np.array
+# The calls of traced code on floats with Drake's terms (rigid_body_terms "drake"): the float
+# path of the method itself, one implementation.
+def _MassMatrixAndInverseDynamicsCall(ws, x, vdot):
+    """D's rows, then b (one list of n + 1 rows): ``MassMatrixAndInverseDynamics`` on floats."""
+    D, b = ws.dynamics.MassMatrixAndInverseDynamics(ws, x, vdot)
+    D.append(b)
+    return D
 
 
-def _MassMatrixAndInverseDynamicsSameOrder(ws, x, vdot):
-    """D's rows, then b (one list): the model's q is the plant's, gravity does no work."""
-    context = ws.context
-    ws.set_state(context, _array(x))
-    rows = ws.mass_matrix(context).tolist()
-    rows.append(ws.inverse_dynamics(context, _array(vdot), ws.forces).tolist())
-    return rows
-
-
-def _MassMatrixAndInverseDynamicsSameOrderGravity(ws, x, vdot):
-    """D's rows, then b: the model's q is the plant's, with gravity."""
-    context = ws.context
-    ws.set_state(context, _array(x))
-    rows = ws.mass_matrix(context).tolist()
-    forces = ws.gravity_forces
-    if forces is None:
-        b = ws.inverse_dynamics(context, _array(vdot), ws.forces) - ws.gravity(context)
-    else:
-        ws.force_elements(context, forces)
-        b = ws.inverse_dynamics(context, _array(vdot), forces)
-    rows.append(b.tolist())
-    return rows
-
-
-def _MassMatrixAndInverseDynamicsReordered(ws, x, vdot):
-    """D's rows, then b, when the model orders q differently from the plant (with gravity if
-    it does work)."""
-    dynamics = ws.dynamics
-    ws.set_state(ws.context, dynamics._ToPlant(x))
-    rows = dynamics._FromPlantMatrix(ws.mass_matrix(ws.context)).tolist()
-    b = _InverseDynamicsTerm(ws, dynamics._VdotToPlant(vdot))
-    rows.append(dynamics._FromPlantVector(b).tolist())
-    return rows
-
-
-def _InverseDynamicsSameOrder(ws, x, vdot):
-    context = ws.context
-    ws.set_state(context, _array(x))
-    return ws.inverse_dynamics(context, _array(vdot), ws.forces).tolist()
-
-
-def _InverseDynamicsSameOrderGravity(ws, x, vdot):
-    context = ws.context
-    ws.set_state(context, _array(x))
-    forces = ws.gravity_forces
-    if forces is None:
-        return (ws.inverse_dynamics(context, _array(vdot), ws.forces)
-                - ws.gravity(context)).tolist()
-    ws.force_elements(context, forces)
-    return ws.inverse_dynamics(context, _array(vdot), forces).tolist()
-
-
-def _InverseDynamicsReordered(ws, x, vdot):
-    dynamics = ws.dynamics
-    ws.set_state(ws.context, dynamics._ToPlant(x))
-    b = _InverseDynamicsTerm(ws, dynamics._VdotToPlant(vdot))
-    return dynamics._FromPlantVector(b).tolist()
-
-
-# name -> {(same order?, gravity?): function}: the call a trace binds.
-_FLOAT_CALLS = {
-    "_mass_matrix_and_inverse_dynamics": {
-        (True, False): _MassMatrixAndInverseDynamicsSameOrder,
-        (True, True): _MassMatrixAndInverseDynamicsSameOrderGravity,
-        (False, False): _MassMatrixAndInverseDynamicsReordered,
-        (False, True): _MassMatrixAndInverseDynamicsReordered,
-    },
-    "_inverse_dynamics": {
-        (True, False): _InverseDynamicsSameOrder,
-        (True, True): _InverseDynamicsSameOrderGravity,
-        (False, False): _InverseDynamicsReordered,
-        (False, True): _InverseDynamicsReordered,
-    },
-}
+def _InverseDynamicsCall(ws, x, vdot):
+    """b: ``InverseDynamics`` on floats."""
+    return ws.dynamics.InverseDynamics(ws, x, vdot)
 
 
 def _MassScaleRow(ws):

@@ -52,7 +52,7 @@ import numpy.typing as npt
 from pydrake.autodiffutils import AutoDiffXd
 from pydrake.symbolic import Expression, Variable
 
-from mm_drake.codegen import Cached, Trace, TracingError, Var
+from mm_drake.codegen import Generated, TracingError, Var
 from mm_drake.dynamics.multibody import MultibodyDynamics, MultibodyWorkspace
 from mm_drake.kinematics.algebra import (
     Dot,
@@ -93,6 +93,7 @@ __all__ = [
     "ReducedDynamics",
     "ReducedMassAndBias",
     "SingularInputMatrixError",
+    "StateDerivative",
 ]
 
 #: The name of the default input matrix E = S(q) (the paper's choice, eq. 8).
@@ -476,29 +477,41 @@ class ReducedDynamics:
         (not the plant instance or its masses: those come with the workspace)."""
         return (self._E.key, self._dynamics.generated_code_key)
 
-    def _Generated(self, name):
-        """The float function generated from the equation ``name`` for this model and E
-        (shared by every ReducedDynamics of the model: it takes the workspace)."""
+    def _Function(self, name):
+        """``f(workspace, q, eta, x)`` of the equation ``name`` (:data:`_EQUATIONS`) on this
+        dynamics' scalar type, one interface for every type: for floats the function generated
+        from the equation's implementation (shared by every ReducedDynamics of the model with
+        the same E and q order: the plant instance and its masses come with the workspace),
+        for the other types that implementation itself."""
+        implementation, third, what = _EQUATIONS[name]
         if self._kind is not FLOAT:
-            raise ValueError(f"generated functions are for float dynamics; these are {self._kind}")
-        # The generated code depends on the model, E and the q order of the plant (not on the
-        # plant instance or its masses: those come with the workspace).
-        key = ("dynamics", name, self.code_structure)
-        return Cached(self._model, key, lambda: _Generate(name, self._model, self._dynamics,
-                                                          self._E))
+            model, multibody, E, kind = self._model, self._dynamics, self._E, self._kind
+            return lambda ws, q, eta, x: implementation(model, multibody, E, ws, q, eta, x, kind)
+        reduced = self
+        n, m = self._n, self._m
+
+        def Implementation(tape, ws, q, eta, x):
+            return implementation(reduced.model, reduced.multibody_dynamics, reduced.E, ws, q,
+                                  eta, x, TRACE)
+
+        return Generated(self._model, name, Implementation,
+                         {"ws": None, "q": n, "eta": m, third: m}, given=(self,),
+                         bindings=_ERRORS, doc=f"{what} for {self._model.name}, generated from "
+                                                f"reduced.{implementation.__name__}")
 
     def StateDerivativeFunction(self) -> Callable[..., tuple]:
-        """``f(workspace, q, eta, tau) -> (q̇, η̇)`` as one flat tuple of n + m floats
-        (generated from :func:`EtaDot`; inputs: sequences of floats, not checked)."""
-        return self._Generated("state_derivative")
+        """``f(workspace, q, eta, tau) -> (q̇, η̇)`` as one flat sequence of n + m scalars
+        (:func:`StateDerivative`; for floats generated from it; inputs: sequences of the
+        dynamics' scalars, not checked)."""
+        return self._Function("state_derivative")
 
     def InverseDynamicsTorqueFunction(self) -> Callable[..., tuple]:
-        """``f(workspace, q, eta, a) -> τ`` (generated from :func:`InverseDynamicsTorque`)."""
-        return self._Generated("inverse_dynamics_torque")
+        """``f(workspace, q, eta, a) -> τ`` (:func:`InverseDynamicsTorque`)."""
+        return self._Function("inverse_dynamics_torque")
 
     def ConstraintForceFunction(self) -> Callable[..., tuple]:
-        """``f(workspace, q, eta, tau) -> λ`` (generated from :func:`ConstraintForce`)."""
-        return self._Generated("constraint_force")
+        """``f(workspace, q, eta, tau) -> λ`` (:func:`ConstraintForce`)."""
+        return self._Function("constraint_force")
 
     # ---- input checks --------------------------------------------------------------------
     def _Vector(self, x, size, name):
@@ -588,12 +601,8 @@ class ReducedDynamics:
         eta = self._Vector(eta, self._m, "eta")
         tau = self._Vector(tau, self._m, "tau")
         ws = self._WorkspaceOf(workspace)
-        if self._kind is FLOAT:
-            x = self._NamingQ(q, lambda: self.StateDerivativeFunction()(ws, q, eta, tau))
-            return np.array(x[: self._n]), np.array(x[self._n:])
-        qdot, etadot, _ = self._NamingQ(q, lambda: EtaDot(
-            self._model, self._dynamics, self._E, ws, q, eta, tau, self._kind))
-        return self._Out(qdot), self._Out(etadot)
+        x = self._NamingQ(q, lambda: self.StateDerivativeFunction()(ws, q, eta, tau))
+        return self._Out(x[: self._n]), self._Out(x[self._n:])
 
     def CalcEtaDot(self, q: npt.ArrayLike, eta: npt.ArrayLike, tau: npt.ArrayLike, *,
                    workspace: MultibodyWorkspace | None = None) -> np.ndarray:
@@ -613,11 +622,8 @@ class ReducedDynamics:
         eta = self._Vector(eta, self._m, "eta")
         a = self._Vector(a, self._m, "a")
         ws = self._WorkspaceOf(workspace)
-        if self._kind is FLOAT:
-            return np.array(self._NamingQ(q, lambda: self.InverseDynamicsTorqueFunction()(
-                ws, q, eta, a)))
-        return self._Out(self._NamingQ(q, lambda: InverseDynamicsTorque(
-            self._model, self._dynamics, self._E, ws, q, eta, a, self._kind)))
+        return self._Out(self._NamingQ(q, lambda: self.InverseDynamicsTorqueFunction()(
+            ws, q, eta, a)))
 
     # ---- eq. 7 with its constraints -------------------------------------------------------
     def CalcConstrainedDynamics(self, q: npt.ArrayLike, qdot: npt.ArrayLike, tau: npt.ArrayLike,
@@ -642,11 +648,8 @@ class ReducedDynamics:
         eta = self._Vector(eta, self._m, "eta")
         tau = self._Vector(tau, self._m, "tau")
         ws = self._WorkspaceOf(workspace)
-        if self._kind is FLOAT:
-            return np.array(self._NamingQ(q, lambda: self.ConstraintForceFunction()(
-                ws, q, eta, tau)), dtype=float)
-        return self._Out(self._NamingQ(q, lambda: ConstraintForce(
-            self._model, self._dynamics, self._E, ws, q, eta, tau, self._kind)))
+        return self._Out(self._NamingQ(q, lambda: self.ConstraintForceFunction()(
+            ws, q, eta, tau)))
 
     def CalcConstraintVelocityRate(self, q: npt.ArrayLike, qdot: npt.ArrayLike) -> np.ndarray:
         """Ȧ(q, q̇)ᵀ q̇ (k,), the term of the KKT system's second row."""
@@ -660,33 +663,25 @@ def _Values(q):
             if not isinstance(v, (Expression, Variable))]
 
 
-def _Generate(name, model, dynamics, E):
-    """Traces one equation into a float function of (workspace, vectors)."""
-    n, m = model.num_positions(), model.num_actuators()
-    errors = {"NotPositiveDefiniteError": NotPositiveDefiniteError,
-              "SingularInputMatrixError": SingularInputMatrixError}
-    if name == "state_derivative":
-        def Implementation(tape, ws, q, eta, tau):
-            qdot, etadot, _ = EtaDot(model, dynamics, E, ws, q, eta, tau, TRACE)
-            return list(qdot) + list(etadot)
+def StateDerivative(model: MobileManipulatorModel, multibody: MultibodyDynamics,
+                    E: InputMatrix, ws: MultibodyWorkspace | Param, q: Sequence[Scalar],
+                    eta: Sequence[Scalar], tau: Sequence[Scalar],
+                    kind: ScalarKind) -> list[Scalar]:
+    """(q̇, η̇) of eq. 8 (:func:`EtaDot`) as one flat list of n + m scalars, the plant's
+    state derivative."""
+    qdot, etadot, _ = EtaDot(model, multibody, E, ws, q, eta, tau, kind)
+    return list(qdot) + list(etadot)
 
-        inputs = {"ws": None, "q": n, "eta": m, "tau": m}
-        doc = f"(qdot, etadot) of eq. 8 for {model.name}, generated from reduced.EtaDot"
-    elif name == "inverse_dynamics_torque":
-        def Implementation(tape, ws, q, eta, a):
-            return InverseDynamicsTorque(model, dynamics, E, ws, q, eta, a, TRACE)
 
-        inputs = {"ws": None, "q": n, "eta": m, "a": m}
-        doc = f"tau of eq. 9 for {model.name}, generated from reduced.InverseDynamicsTorque"
-    elif name == "constraint_force":
-        def Implementation(tape, ws, q, eta, tau):
-            return ConstraintForce(model, dynamics, E, ws, q, eta, tau, TRACE)
-
-        inputs = {"ws": None, "q": n, "eta": m, "tau": m}
-        doc = f"lambda of eq. 7 for {model.name}, generated from reduced.ConstraintForce"
-    else:
-        raise ValueError(f"no generated function {name!r}")
-    return Trace(name, Implementation, inputs, bindings=errors, doc=doc)
+#: The equations ReducedDynamics runs as functions of (workspace, q, eta, x): name ->
+#: (the implementation, the name of x, what it gives).
+_EQUATIONS = {
+    "state_derivative": (StateDerivative, "tau", "(qdot, etadot) of eq. 8"),
+    "inverse_dynamics_torque": (InverseDynamicsTorque, "a", "tau of eq. 9"),
+    "constraint_force": (ConstraintForce, "tau", "lambda of eq. 7"),
+}
+_ERRORS = {"NotPositiveDefiniteError": NotPositiveDefiniteError,
+           "SingularInputMatrixError": SingularInputMatrixError}
 
 
 def _CheckSameRobot(model: MobileManipulatorModel, dynamics: MultibodyDynamics,

@@ -67,7 +67,7 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.plant import MultibodyPlant_
 from pydrake.multibody.tree import BodyIndex, JointActuatorIndex, JointIndex, MultibodyForces_
 
-from mm_drake.codegen import Cached, Trace
+from mm_drake.codegen import Generated
 from mm_drake.dynamics.multibody import PositionNames
 from mm_drake.kinematics.joint_chain import (
     AxisConsts,
@@ -490,38 +490,33 @@ class RigidBodyTree:
     def MassMatrixAndInverseDynamicsFunction(self, gravity: bool = True) -> Callable[..., tuple]:
         """``f(x, vdot, mass_scale) -> D's n² entries (row by row), then b's n`` as one flat
         tuple of floats, generated from :meth:`MassMatrixAndInverseDynamics` (x = [q; v],
-        ``mass_scale`` a sequence of one float; inputs not checked). Built once per tree."""
-        n = self._n
+        ``mass_scale`` a sequence of one float; inputs not checked). Generated once per tree."""
+        gravity = bool(gravity)
 
-        def Build():
-            def Implementation(tape, x, vdot, mass_scale):
-                D, b = self.MassMatrixAndInverseDynamics(x[:n], x[n:], vdot, TRACE,
-                                                         gravity=gravity,
-                                                         mass_scale=mass_scale[0])
-                return [value for row in D for value in row] + list(b)
+        def Implementation(tape, x, vdot, mass_scale):
+            n = self._n
+            D, b = self.MassMatrixAndInverseDynamics(x[:n], x[n:], vdot, TRACE, gravity=gravity,
+                                                     mass_scale=mass_scale[0])
+            return [value for row in D for value in row] + list(b)
 
-            return Trace("mass_matrix_and_inverse_dynamics", Implementation,
-                         {"x": 2 * n, "vdot": n, "mass_scale": 1},
+        return Generated(self, "mass_matrix_and_inverse_dynamics", Implementation,
+                         {"x": 2 * self._n, "vdot": self._n, "mass_scale": 1}, given=(gravity,),
                          doc=("D rows then b = D vdot + C v" + (" + g" if gravity else "")
                               + ", generated from rigid_body.RigidBodyTree"))
 
-        return Cached(self, ("mass_matrix_and_inverse_dynamics", bool(gravity)), Build)
-
     def InverseDynamicsFunction(self, gravity: bool = True) -> Callable[..., tuple]:
         """``f(x, vdot, mass_scale) -> b`` (n floats), generated from :meth:`InverseDynamics`."""
-        n = self._n
+        gravity = bool(gravity)
 
-        def Build():
-            def Implementation(tape, x, vdot, mass_scale):
-                return self.InverseDynamics(x[:n], x[n:], vdot, TRACE, gravity=gravity,
-                                            mass_scale=mass_scale[0])
+        def Implementation(tape, x, vdot, mass_scale):
+            n = self._n
+            return self.InverseDynamics(x[:n], x[n:], vdot, TRACE, gravity=gravity,
+                                        mass_scale=mass_scale[0])
 
-            return Trace("inverse_dynamics", Implementation,
-                         {"x": 2 * n, "vdot": n, "mass_scale": 1},
+        return Generated(self, "inverse_dynamics", Implementation,
+                         {"x": 2 * self._n, "vdot": self._n, "mass_scale": 1}, given=(gravity,),
                          doc=("b = D vdot + C v" + (" + g" if gravity else "")
                               + ", generated from rigid_body.RigidBodyTree"))
-
-        return Cached(self, ("inverse_dynamics", bool(gravity)), Build)
 
 
 def _CheckMobilizer(mob: Mobilizer, k: int) -> None:

@@ -26,11 +26,12 @@ import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
 from pydrake.symbolic import Expression, Variable
 
-from mm_drake.codegen import Cached, Trace
+from mm_drake.codegen import Cached, Generated
 from mm_drake.kinematics.algebra import Det, Dot, GramRootDeterminant, MatMul
 from mm_drake.kinematics.bases import WheeledBase
 from mm_drake.kinematics.kinematic_chain import REVOLUTE, KinematicChain
 from mm_drake.kinematics.scalar import (
+    FLOAT,
     TRACE,
     AsVector,
     DrakeScalar,
@@ -532,7 +533,7 @@ class MobileManipulatorModel:
         if not np.all(np.isfinite(Q)):
             bad = sorted({int(i) for i in np.argwhere(~np.isfinite(Q))[:, 0]})
             raise ValueError(f"Q must be finite; rows {bad[:10]} are not")
-        fn = Cached(self, "batch_kinematics", self._GenerateBatchKinematics)
+        fn = self._BatchKinematicsFunction()
         count = Q.shape[0]
         out = [np.broadcast_to(np.asarray(v, dtype=float), (count,)) for v in fn(Q.T)]
         R = np.stack(out[0:9], axis=-1).reshape(count, 3, 3)
@@ -548,10 +549,9 @@ class MobileManipulatorModel:
         B = np.stack(out[k:k + p * m], axis=-1).reshape(count, p, m)
         return {"X_WE": X, "J": J, "r": r, "B": B, "manipulability": GramRootDeterminant(B)}
 
-    def _GenerateBatchKinematics(self):
-        n = self._n
-
+    def _BatchKinematicsFunction(self):
         def Implementation(tape, q):
+            n = self._n
             d = self._Point(q, None, TRACE)
             Jw, Jv = d["Jw"], d["Jv"]
             zero = [0.0, 0.0, 0.0]
@@ -564,9 +564,10 @@ class MobileManipulatorModel:
             return [*d["R"], *d["p"], *[e for row in J for e in row], *r,
                     *[e for row in B for e in row]]
 
-        return Trace("batch_kinematics", Implementation, {"q": n}, vectorized=True,
-                     doc=f"(R_WE, p_WE, J, r, B) of {self.name} over N configurations, "
-                         "generated from the model's kinematics")
+        return Generated(self, "batch_kinematics", Implementation, {"q": self._n},
+                         vectorized=True,
+                         doc=f"(R_WE, p_WE, J, r, B) of {self.name} over N configurations, "
+                             "generated from the model's kinematics")
 
     # ---- generated float functions for the hot path ---------------------------------
     def SymbolicVariables(self) -> tuple[list[Variable], list[Variable]]:
@@ -579,48 +580,49 @@ class MobileManipulatorModel:
         """The float function ``f(q, eta) -> (r, B, Ḃη)`` generated from this model's one
         implementation (:meth:`CalcTaskKinematics` traced, see :mod:`mm_drake.codegen`): the
         same quantities with no input checks, as tuples (r: p, B: p·m row-major, Ḃη: p)."""
-        def Build():
-            def Implementation(tape, q, eta):
-                r, B, Bde = self.TaskTerms(q, eta, TRACE)
-                return [r, [e for row in B for e in row], Bde]
+        def Implementation(tape, q, eta):
+            r, B, Bde = self.TaskTerms(q, eta, TRACE)
+            return [r, [e for row in B for e in row], Bde]
 
-            return Trace("task_kinematics", Implementation,
+        return Generated(self, "task_kinematics", Implementation,
                          {"q": self._n, "eta": self._m},
                          doc=f"(r, B, Bdot eta) of {self.name}, generated from "
                              "MobileManipulatorModel.CalcTaskKinematics")
 
-        return Cached(self, "task_kinematics", Build)
-
     def ConfigurationKinematicsFunction(self) -> Callable[..., tuple]:
         """The float function ``f(q, eta) -> (S, Ṡη)`` (S row-major n·m, Ṡη of size n),
         generated from :meth:`CalcS` and :meth:`CalcSdot` (no input checks)."""
-        def Build():
-            def Implementation(tape, q, eta):
-                S, Sd_eta = self.SAndSdotEta(q, eta, TRACE)
-                return [[e for row in S for e in row], Sd_eta]
+        def Implementation(tape, q, eta):
+            S, Sd_eta = self.SAndSdotEta(q, eta, TRACE)
+            return [[e for row in S for e in row], Sd_eta]
 
-            return Trace("configuration_kinematics", Implementation,
+        return Generated(self, "configuration_kinematics", Implementation,
                          {"q": self._n, "eta": self._m},
                          doc=f"(S, Sdot eta) of {self.name}, generated from "
                              "MobileManipulatorModel.CalcS and CalcSdot")
 
-        return Cached(self, "configuration_kinematics", Build)
+    def PlantOutputs(self, q: Sequence[Scalar], eta: Sequence[Scalar],
+                     kind: ScalarKind) -> list[list[Scalar]]:
+        """[q̇, r, ṙ] (n, p, p) at (q, η), as lists (any scalar kind; unchecked): the plant's
+        outputs of eqs. 2, 4 and 6 in one implementation."""
+        S = self.SRows(q, kind)
+        qdot = [Dot(row, eta) for row in S]
+        r, B, _ = self.TaskTerms(q, eta, kind)  # Ḃη unused: not generated
+        return [qdot, r, [Dot(row, eta) for row in B]]
 
-    def PlantOutputsFunction(self) -> Callable[..., tuple]:
-        """The float function ``f(q, eta) -> (q̇, r, ṙ)`` generated from :meth:`CalcQdot`,
-        :meth:`CalcPosture` and :meth:`CalcPostureVelocity` (no input checks)."""
-        def Build():
-            def Implementation(tape, q, eta):
-                S = self.SRows(q, TRACE)
-                qdot = [Dot(row, eta) for row in S]
-                r, B, _ = self.TaskTerms(q, eta, TRACE)  # Ḃη unused: not generated
-                return [qdot, r, [Dot(row, eta) for row in B]]
+    def PlantOutputsFunction(self, kind: ScalarKind = FLOAT) -> Callable[..., tuple]:
+        """``f(q, eta) -> (q̇, r, ṙ)`` (:meth:`PlantOutputs`, no input checks) on scalars of
+        ``kind``: for floats the function generated from it, for the other kinds
+        :meth:`PlantOutputs` itself."""
+        if kind is not FLOAT:
+            return lambda q, eta: self.PlantOutputs(q, eta, kind)
 
-            return Trace("plant_outputs", Implementation, {"q": self._n, "eta": self._m},
+        def Implementation(tape, q, eta):
+            return self.PlantOutputs(q, eta, TRACE)
+
+        return Generated(self, "plant_outputs", Implementation, {"q": self._n, "eta": self._m},
                          doc=f"(qdot, r, rdot) of {self.name}, generated from "
-                             "MobileManipulatorModel.CalcQdot, CalcPosture, CalcPostureVelocity")
-
-        return Cached(self, "plant_outputs", Build)
+                             "MobileManipulatorModel.PlantOutputs")
 
     def SAndSdotEta(self, q: Sequence[Scalar], eta: Sequence[Scalar],
                     kind: ScalarKind) -> tuple[list[list[Scalar]], list[Scalar]]:
