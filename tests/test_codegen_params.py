@@ -29,7 +29,7 @@ from mm_drake.codegen import (
     Rebind,
     UseCompiledCode,
 )
-from mm_drake.control.qp_terms import QpLayout, QpProblem, QpProblemFunction
+from mm_drake.control.qp_terms import QpLayout, QpNumbers, QpProblem, QpProblemFunction
 from mm_drake.control.task_space import LawStructure, SingularityDamping, TaskSpaceLaw
 from mm_drake.kinematics.scalar import FLOAT
 from mm_drake.systems.controller import (
@@ -311,8 +311,9 @@ def test_a_campaign_of_random_gains_generates_once_per_structure(campaign_robot,
 
 
 def test_the_qp_data_serves_every_gain_set(pioneer):
-    """QpProblemFunction: one function for three gain sets (the law's and the QP's numbers at
-    run time), equal to the generic QpProblem bit for bit."""
+    """QpProblemFunction: one function for three sets of the law's gains and the QP's numbers
+    (weights, limits, barrier gains; both bound vectors, at run time), equal to the generic
+    QpProblem bit for bit."""
     robot, dynamics = pioneer
     model = robot.model
     layout = QpLayout(4, 5, 3, model.num_constraints(), effort_index=(0, 1, 2, 3),
@@ -321,20 +322,26 @@ def test_the_qp_data_serves_every_gain_set(pioneer):
     rng = np.random.default_rng(8)
     laws = [_Law(model, Kp=rng.uniform(1.0, 20.0, 3), Kd=rng.uniform(1.0, 10.0, 3),
                  null_space_damping=rng.uniform(0.5, 3.0)) for _ in range(3)]
-    first = QpProblemFunction(laws[0], dynamics, layout)
+
+    def Numbers():
+        return QpNumbers(layout, layout.Params(
+            posture_weight=rng.uniform(1e-4, 1e-2), task_weight=rng.uniform(0.5, 2.0, 3),
+            effort=rng.uniform(10.0, 30.0, 4), speed=rng.uniform(1.0, 2.0, 4),
+            speed_horizon=rng.uniform(0.05, 0.2), k1=rng.uniform(1.0, 3.0),
+            k2=rng.uniform(2.0, 4.0), lower=[-rng.uniform(1.0, 1.5)],
+            upper=[rng.uniform(1.0, 1.5)]))
+
+    first = QpProblemFunction(laws[0], dynamics, layout, Numbers())
     before = GenerationCounts()
-    fns = [QpProblemFunction(law, dynamics, layout) for law in laws]
+    cases = [(law, Numbers()) for law in laws]
+    fns = [QpProblemFunction(law, dynamics, layout, numbers) for law, numbers in cases]
     assert GenerationCounts() == before and all(_SameCode(fn, first) for fn in fns)
     ws = dynamics.CreateWorkspace()
-    for law, fn in zip(laws, fns):
-        params = layout.Params(posture_weight=rng.uniform(1e-4, 1e-2),
-                               task_weight=rng.uniform(0.5, 2.0, 3), effort=[20.0] * 4,
-                               speed=[1.5] * 4, speed_horizon=0.1, k1=2.0, k2=3.0,
-                               lower=[-1.2], upper=[1.2])
+    for (law, numbers), fn in zip(cases, fns):
         for q, eta, r_d, rdot_d, rddot_d in _States(rng, 3):
-            want = QpProblem(law, dynamics, layout, ws, q, eta, r_d, rdot_d, rddot_d, params,
+            want = QpProblem(law, dynamics, layout, ws, q, eta, r_d, rdot_d, rddot_d, numbers,
                              FLOAT)
-            _AssertSameBits(fn(ws, q, eta, r_d, rdot_d, rddot_d, params), want)
+            _AssertSameBits(fn(ws, q, eta, r_d, rdot_d, rddot_d), want)
 
 
 def test_closed_loops_of_new_gains_generate_nothing_and_log_the_generic_tau(pioneer):

@@ -3,6 +3,7 @@ when nothing binds, and every constraint it keeps holds at every control step, c
 logged signals against the robot's description (not against the controller's own report)."""
 
 import warnings
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -74,11 +75,11 @@ def test_qp_closed_loop_equals_the_sampled_law(robot):
     h = 1 ms does (a delay of about h/2: the gap is of order ω_n h = 2e-3 of the error; measured
     2.8e-3)."""
     C = PAPER_EXAMPLE
-    trajectory = C.MakeTrajectory(4.0)
+    trajectory = replace(C, duration=4.0).MakeTrajectory()
     runs = {}
     for key, kwargs in (("continuous", {}), ("sampled", {"control_period": 1e-3}),
                         ("qp", {"controller": "qp"})):
-        loop = BuildClosedLoop(robot, trajectory, C.Kp, C.Kd, null_space=C.null_space,
+        loop = BuildClosedLoop(robot, trajectory, *C.Gains(), null_space=C.null_space,
                                desired_input="stacked", **kwargs)
         runs[key] = Simulate(loop, 4.0, q0=C.q0)
     records = runs["qp"].controller_records
@@ -95,7 +96,8 @@ def test_qp_closed_loop_equals_the_sampled_law(robot):
 
 def _PioneerRun(robot, controller, limits, duration=3.0, **kwargs):
     C = PAPER_EXAMPLE
-    loop = BuildClosedLoop(robot, C.MakeTrajectory(duration), 16.0, 8.0, null_space=C.null_space,
+    trajectory = replace(C, duration=duration).MakeTrajectory()
+    loop = BuildClosedLoop(robot, trajectory, 16.0, 8.0, null_space=C.null_space,
                            desired_input="stacked", controller=controller,
                            control_period=None if controller == "qp" else 1e-3,
                            actuator_limits=limits, **kwargs)
@@ -134,8 +136,9 @@ def test_constraint_margins_and_their_figure(robot):
     fig = DrawQpRun(run, robot, limits=limits)
     assert len(fig.axes) == 3
     with pytest.raises(ValueError, match="not a QP run"):
-        ConstraintMargins(Simulate(BuildClosedLoop(robot, PAPER_EXAMPLE.MakeTrajectory(0.1),
-                                                   4.0, 4.0), 0.1, q0=PAPER_EXAMPLE.q0), robot)
+        trajectory = replace(PAPER_EXAMPLE, duration=0.1).MakeTrajectory()
+        ConstraintMargins(Simulate(BuildClosedLoop(robot, trajectory, 4.0, 4.0), 0.1,
+                                   q0=PAPER_EXAMPLE.q0), robot)
 
 
 def test_speeds_hold_at_every_control_step(robot):
@@ -241,7 +244,7 @@ def test_qp_options_and_controller_choice_are_checked(robot):
     with pytest.raises(ValueError, match="safety must be in"):
         FrictionBudget(mu=0.5, safety=1.5)
     assert QpOptions.FromDict(QpOptions(period=2e-3).AsDict()) == QpOptions(period=2e-3)
-    trajectory = PAPER_EXAMPLE.MakeTrajectory(1.0)
+    trajectory = replace(PAPER_EXAMPLE, duration=1.0).MakeTrajectory()
     with pytest.raises(ValueError, match="controller must be one of"):
         BuildClosedLoop(robot, trajectory, 4.0, 4.0, controller="mpc")
     with pytest.raises(ValueError, match="for controller='qp'"):
@@ -249,7 +252,8 @@ def test_qp_options_and_controller_choice_are_checked(robot):
     with pytest.raises(ValueError, match="differs from the QP options' period"):
         BuildClosedLoop(robot, trajectory, 4.0, 4.0, controller="qp", control_period=2e-3,
                         qp=QpOptions())
-    with pytest.raises(ValueError, match="unknown control-law option"):
+    with pytest.raises(ValueError, match=r"LawOptions: unknown argument 'null_spcae' \(did you "
+                                         r"mean 'null_space'\?\)"):
         QpTaskSpaceController(robot, 4.0, 4.0, null_spcae="damping")
     for controller in ("analytic", "qp"):  # a misspelt keyword, before anything is built
         with pytest.raises(ValueError, match=r"'null_spcae' \(did you mean 'null_space'\?\)"):
@@ -271,7 +275,8 @@ def test_each_context_has_its_own_qp_workspace(robot):
     """Two Simulators on one diagram (two Contexts) give the same bits, interleaved or not:
     the QP's arrays and warm start live in each Context."""
     C = PAPER_EXAMPLE
-    loop = BuildClosedLoop(robot, C.MakeTrajectory(1.0), 16.0, 8.0, controller="qp",
+    trajectory = replace(C, duration=1.0).MakeTrajectory()
+    loop = BuildClosedLoop(robot, trajectory, 16.0, 8.0, controller="qp",
                            null_space=C.null_space, desired_input="stacked",
                            actuator_limits=robot.ActuatorLimits().WithScale(effort=0.3),
                            log_period=None)
@@ -304,7 +309,7 @@ def test_drake_solvers_agree_with_daqp(robot, solver):
            for name in ("daqp", solver)}
     ws = dynamics.CreateWorkspace()
     C = PAPER_EXAMPLE
-    trajectory = C.MakeTrajectory(1.0)
+    trajectory = replace(C, duration=1.0).MakeTrajectory()
     desired = trajectory.value(0.0)[:, 0], trajectory.EvalDerivative(0.0, 1)[:, 0], \
         trajectory.EvalDerivative(0.0, 2)[:, 0]
     for eta in (np.zeros(4), np.array([0.3, 0.5, -0.4, 0.2])):
@@ -320,7 +325,7 @@ def test_drake_solvers_agree_with_daqp(robot, solver):
 def test_the_generated_problem_is_the_generic_one(which, robot, tiago):
     """The QP's step data, generated (and compiled where a compiler is found), against
     control.qp_terms.QpProblem run on floats: the same bits."""
-    from mm_drake.control.qp_terms import QpProblem
+    from mm_drake.control.qp_terms import QpNumbers, QpProblem
     from mm_drake.kinematics.scalar import FLOAT
 
     robot = robot if which == "pioneer" else tiago
@@ -330,6 +335,7 @@ def test_the_generated_problem_is_the_generic_one(which, robot, tiago):
     ws = dynamics.CreateWorkspace()
     for q, eta, r_d, rdot_d, rddot_d in _RandomStates(robot, 3, 11):
         args = [v.tolist() for v in (q, eta, r_d, rdot_d, rddot_d)]
-        generated = qp.ProblemFunction()(ws, *args, qp.parameters)
-        generic = QpProblem(qp.law, dynamics, qp.layout, ws, *args, qp.parameters, FLOAT)
+        generated = qp.ProblemFunction()(ws, *args)
+        generic = QpProblem(qp.law, dynamics, qp.layout, ws, *args,
+                            QpNumbers(qp.layout, qp.parameters), FLOAT)
         assert np.array_equal(np.array(generated), np.array(generic, dtype=float))

@@ -76,7 +76,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from mm_drake.control.qp_solvers import QP_SOLVERS, MakeQpSolver
-from mm_drake.control.qp_terms import QpLayout, QpProblemFunction
+from mm_drake.control.qp_terms import QpLayout, QpNumbers, QpProblemFunction
 from mm_drake.validation import Boolean, NonNegative, Positive
 
 if TYPE_CHECKING:
@@ -546,7 +546,6 @@ class TaskSpaceQp:
                                 effort_index=self._effort_index, compensated=self._compensated,
                                 speed_index=self._speed_index, joint_index=self._joint_index,
                                 friction=bool(self._friction_rows), distances=bool(self._slots))
-        self._problem = QpProblemFunction(law, dynamics, self._layout)
         jl, ju = self._lower[self._joint_index], self._upper[self._joint_index]
         margin = options.joint_limit_margin
         omega = options.joint_barrier_frequency
@@ -557,6 +556,8 @@ class TaskSpaceQp:
             speed_horizon=max(options.speed_horizon, options.period), k1=2.0 * omega,
             k2=omega * omega, lower=np.where(np.isfinite(jl), jl + margin, -1e30),
             upper=np.where(np.isfinite(ju), ju - margin, 1e30))
+        self._problem = QpProblemFunction(law, dynamics, self._layout,
+                                          QpNumbers(self._layout, self._params))
         self._rows_effort = np.arange(self._row_effort, self._row_effort + ne)
         # Each constraint's rows, in the order of constraint_names.
         pairs = np.concatenate([self._row_speed + 2 * np.arange(nv),
@@ -592,7 +593,8 @@ class TaskSpaceQp:
 
     def ProblemFunction(self) -> Callable[..., tuple]:
         """The float function generated from ``mm_drake.control.qp_terms.QpProblem`` for this
-        QP: ``f(workspace, q, eta, r_d, rdot_d, rddot_d, parameters)`` -> the flat data."""
+        QP: ``f(workspace, q, eta, r_d, rdot_d, rddot_d)`` -> the flat data (its bound vectors
+        the law's parameters and the QP's :attr:`parameters`)."""
         return self._problem
 
     @property
@@ -624,7 +626,7 @@ class TaskSpaceQp:
         the controller system checks its inputs). ``qp_workspace``: from
         :meth:`CreateWorkspace`; ``workspace``: the dynamics' (a ``MultibodyWorkspace``)."""
         m = self._m
-        data = np.array(self._problem(workspace, q, eta, r_d, rdot_d, rddot_d, self._params))
+        data = np.array(self._problem(workspace, q, eta, r_d, rdot_d, rddot_d))
         sl = self._layout.slices
         tau_law, a_law = data[sl["tau_law"]], data[sl["a_law"]]
         T, t0 = data[sl["T"]].reshape(m, m), data[sl["t0"]]

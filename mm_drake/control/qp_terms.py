@@ -46,7 +46,7 @@ if TYPE_CHECKING:
     from mm_drake.dynamics.multibody import MultibodyWorkspace
     from mm_drake.kinematics.scalar import Scalar, ScalarKind
 
-__all__ = ["QP_TERMS", "QpLayout", "QpProblem", "QpProblemFunction", "QpStepTerms"]
+__all__ = ["QP_TERMS", "QpLayout", "QpNumbers", "QpProblem", "QpProblemFunction", "QpStepTerms"]
 
 #: The outputs of :func:`QpStepTerms`, in order.
 QP_TERMS = ("tau_law", "a_law", "e", "edot", "w", "T", "t0", "B", "Bdot_eta", "L", "l0", "S",
@@ -187,10 +187,30 @@ class QpLayout:
         return out
 
 
+class QpNumbers:
+    """The QP's run-time numbers (:meth:`QpLayout.Params`) as a parametrized object of generated
+    code (``mm_drake.codegen.Generated``), as the law's gains are: a bound vector of the
+    generated function, so one function serves every weight and limit."""
+
+    def __init__(self, layout: QpLayout, values: Sequence[Scalar]) -> None:
+        values = tuple(values)
+        if len(values) != layout.num_params:
+            raise ValueError(f"QpNumbers: {len(values)} numbers for {layout.num_params}")
+        self.layout = layout
+        self.parameters = values
+
+    @property
+    def code_structure(self) -> tuple:
+        return self.layout.code_structure
+
+    def WithParameters(self, values: Sequence[Scalar]) -> QpNumbers:
+        return QpNumbers(self.layout, values)
+
+
 def QpProblem(law: TaskSpaceLaw, dynamics: ReducedDynamics, layout: QpLayout,
               workspace: MultibodyWorkspace | Param, q: Sequence[Scalar], eta: Sequence[Scalar],
               r_d: Sequence[Scalar], rdot_d: Sequence[Scalar], rddot_d: Sequence[Scalar],
-              params: Sequence[Scalar], kind: ScalarKind) -> list:
+              numbers: QpNumbers, kind: ScalarKind) -> list:
     """The QP's data at one step as ONE flat list (``layout.fields``), from
     :func:`QpStepTerms`: the law's command, τ = T η̇ + t0, the cost (``H = Bᵀ W B + w_n I``,
     ``f = −H a_law``), the effort bounds on T η̇ (``−effort − t0 + τ_hold`` to
@@ -200,6 +220,7 @@ def QpProblem(law: TaskSpaceLaw, dynamics: ReducedDynamics, layout: QpLayout,
     the constraint force's map (L, l0) and the kinematics the distance rows need (S, q̇, Ṡη)."""
     L_ = layout
     m, p = L_.m, L_.p
+    params = numbers.parameters
     terms = QpStepTerms(law, dynamics, workspace, q, eta, r_d, rdot_d, rddot_d, kind,
                         holding=bool(L_.compensated))
     tau_law, a_law, e, ed, w, T, t0, B, _, Lmat, l0, S, qdot, Sd_eta = terms[:14]
@@ -245,27 +266,27 @@ def QpProblem(law: TaskSpaceLaw, dynamics: ReducedDynamics, layout: QpLayout,
     return out
 
 
-def QpProblemFunction(law: TaskSpaceLaw, dynamics: ReducedDynamics,
-                      layout: QpLayout) -> Callable[..., tuple]:
+def QpProblemFunction(law: TaskSpaceLaw, dynamics: ReducedDynamics, layout: QpLayout,
+                      numbers: QpNumbers) -> Callable[..., tuple]:
     """The float function generated from :func:`QpProblem`: ``f(workspace, q, eta, r_d,
-    rdot_d, rddot_d, params)`` returning the flat tuple of ``layout.fields`` (inputs not
-    checked); its bound vector ``law_params`` the law's parameters. The code is generated once
-    per model, law structure, dynamics and layout (not per parameter values: neither the QP's
-    nor the law's; ``mm_drake.codegen.Generated``)."""
+    rdot_d, rddot_d)`` returning the flat tuple of ``layout.fields`` (inputs not checked); its
+    bound vectors ``law_params`` the law's parameters and ``qp_params`` the QP's ``numbers``.
+    The code is generated once per model, law structure, dynamics and layout (not per
+    parameter values: neither the QP's nor the law's; ``mm_drake.codegen.Generated``)."""
     model = dynamics.model
     n, m, p = model.num_positions(), model.num_actuators(), model.num_task_coordinates()
 
-    def Implementation(tape, ws, q, eta, r_d, rdot_d, rddot_d, params, traced_law):
-        return QpProblem(traced_law, dynamics, layout, ws, q, eta, r_d, rdot_d, rddot_d, params,
-                         TRACE)
+    def Implementation(tape, ws, q, eta, r_d, rdot_d, rddot_d, traced_law, traced_numbers):
+        return QpProblem(traced_law, dynamics, layout, ws, q, eta, r_d, rdot_d, rddot_d,
+                         traced_numbers, TRACE)
 
     errors = {cls.__name__: cls for cls in (NotPositiveDefiniteError,
                                             SingularInputMatrixError,
                                             SingularTaskJacobianError)}
     return Generated(
         model, "qp_problem", Implementation,
-        {"ws": None, "q": n, "eta": m, "r_d": p, "rdot_d": p, "rddot_d": p,
-         "params": layout.num_params},
-        given=(dynamics, layout), parametrized={"law_params": law}, bindings=errors,
+        {"ws": None, "q": n, "eta": m, "r_d": p, "rdot_d": p, "rddot_d": p},
+        given=(dynamics, layout), parametrized={"law_params": law, "qp_params": numbers},
+        bindings=errors,
         doc=f"the QP's data {[name for name, _ in layout.fields]} for {model.name}, generated "
             "from control.qp_terms.QpProblem")
