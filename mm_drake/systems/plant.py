@@ -12,7 +12,6 @@ construction (Aᵀ S = 0, eq. 3); the constraint force λ of eq. 7 is an output.
 
 from __future__ import annotations
 
-import math
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -23,8 +22,9 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 
 from mm_drake.dynamics.reduced import ReducedDynamics
 from mm_drake.kinematics.model import MobileManipulatorModel
-from mm_drake.kinematics.scalar import AUTODIFF, FLOAT, SYMBOLIC, AsVector
+from mm_drake.kinematics.scalar import AUTODIFF, FLOAT, SYMBOLIC, AsVector, Value
 from mm_drake.robots.robot import Robot
+from mm_drake.systems.vectors import VectorsOf
 from mm_drake.systems.workspace import DeclareWorkspace
 
 if TYPE_CHECKING:
@@ -150,10 +150,11 @@ def MobileManipulatorPlant_(T):
                 "lambda", k, self._CalcLambda,
                 prerequisites_of_calc={self.xc_ticket(),
                                        self.input_port_ticket(self._tau_port.get_index())})
-            if T is float:
-                self._derivatives_fn = self._dynamics.StateDerivativeFunction()
-                self._lambda_fn = self._dynamics.ConstraintForceFunction()
-                self._outputs_fn = model.PlantOutputsFunction()
+            # One function per port for every scalar type, and how its vectors cross.
+            self._vectors = VectorsOf(T)
+            self._derivatives_fn = self._dynamics.StateDerivativeFunction()
+            self._lambda_fn = self._dynamics.ConstraintForceFunction()
+            self._outputs_fn = model.PlantOutputsFunction(self._kind)
 
         def _construct_copy(self, other: MobileManipulatorPlant_,
                             converter: SystemScalarConverter | None = None) -> None:
@@ -207,111 +208,69 @@ def MobileManipulatorPlant_(T):
             cls = AutoDiffXd if T is AutoDiffXd else Expression
             return np.array([cls(float(v)) for v in arr], dtype=object)
 
-        # ---- finiteness checks ---------------------------------------------------------
+        # ---- reading and checking ------------------------------------------------------
+        # The state is read from the context, not through the (cached) "state" port: Drake's
+        # FSAL integrators (runge_kutta5, bogacki_shampine3) evaluate the first derivative
+        # after a rejected step with that port's value out of date.
         def _ReadState(self, context):
-            """x as a list, checked finite (one sum for floats)."""
-            x = context.get_continuous_state_vector().CopyToVector()
-            if T is float:
-                values = x.tolist()
-                if not math.isfinite(sum(values)):
-                    self._CheckFinite(context, values, "state x = [q; eta]", RuntimeError)
-                return values
-            if T is AutoDiffXd:
+            """x as a list of scalars, checked finite (RuntimeError naming the entries)."""
+            x = self._vectors.Values(context.get_continuous_state_vector())
+            if not self._vectors.Finite(x):
                 self._CheckFinite(context, x, "state x = [q; eta]", RuntimeError)
-            return list(x)
+            return x
 
         def _ReadTau(self, context):
-            tau = self._tau_port.Eval(context)
-            if T is float:
-                values = tau.tolist()
-                if not math.isfinite(sum(values)):
-                    self._CheckFinite(context, values, "input tau", ValueError)
-                return values
-            if T is AutoDiffXd:
+            """τ as a list of scalars, checked finite (ValueError naming the entries)."""
+            tau = self._vectors.Values(self._tau_port.EvalBasicVector(context))
+            if not self._vectors.Finite(tau):
                 self._CheckFinite(context, tau, "input tau", ValueError)
-            return list(tau)
+            return tau
 
         def _CheckFinite(self, context, x, what, error):
-            if T is AutoDiffXd:
-                values = np.array([v.value() for v in x])
-            else:
-                values = np.asarray(x, dtype=float)
+            values = np.array([Value(v) for v in x], dtype=float)
             finite = np.isfinite(values)
             if finite.all():
                 return  # The float check's sum overflowed; the entries are finite.
             bad = np.flatnonzero(~finite).tolist()
-            t = context.get_time()
-            t = t.value() if isinstance(t, AutoDiffXd) else t
             raise error(
                 f"{self.get_name() or 'MobileManipulatorPlant'}: the {what} is not finite at "
-                f"t = {float(t)!r} s: entries {bad} are {values[bad].tolist()} (of "
-                f"{values.tolist()}); the simulation diverged or was given a non-finite value"
+                f"t = {float(Value(context.get_time()))!r} s: entries {bad} are "
+                f"{values[bad].tolist()} (of {values.tolist()}); the simulation diverged or "
+                "was given a non-finite value"
             )
 
         # ---- dynamics (eq. 8) ----------------------------------------------------------
         def DoCalcTimeDerivatives(self, context: Context_[T],
                                   derivatives: ContinuousState_[T]) -> None:
-            # The state is read from the context, not through the (cached) "state" port:
-            # Drake's FSAL integrators (runge_kutta5, bogacki_shampine3) evaluate the first
-            # derivative after a rejected step with that port's value out of date.
             n = self._n
             ws = self._workspace.Eval(context)
-            if T is float:
-                # The state's own BasicVector, read through a view (no copy before tolist).
-                x = context.get_continuous_state_vector().value().tolist()
-                tau = self._tau_port.EvalBasicVector(context).value().tolist()
-                # One sum finds any NaN or inf (inf + -inf is NaN); the exact check names them.
-                if not math.isfinite(sum(x) + sum(tau)):
-                    self._CheckFinite(context, x, "state x = [q; eta]", RuntimeError)
-                    self._CheckFinite(context, tau, "input tau", ValueError)
-                # A numpy array, not the generated tuple: drake >= 1.58 converts a sequence
-                # to a vector three times slower than it takes an array.
-                derivatives.SetFromVector(np.array(self._derivatives_fn(ws, x[:n], x[n:], tau)))
-                return
-            x = self._ReadState(context)
-            tau = self._ReadTau(context)
-            qdot, etadot = self._dynamics.CalcStateDerivative(x[:n], x[n:], tau, workspace=ws)
-            derivatives.get_mutable_vector().SetFromVector(np.concatenate([qdot, etadot]))
+            x, tau = self._ReadState(context), self._ReadTau(context)
+            derivatives.SetFromVector(self._vectors.Array(
+                self._derivatives_fn(ws, x[:n], x[n:], tau)))
 
         # ---- outputs -------------------------------------------------------------------
         def _CalcQ(self, context, output):
-            output.SetFromVector(np.array(self._ReadState(context)[: self._n], dtype=_Dtype(T)))
+            output.SetFromVector(self._vectors.Array(self._ReadState(context)[: self._n]))
 
         def _CalcEta(self, context, output):
-            output.SetFromVector(np.array(self._ReadState(context)[self._n:], dtype=_Dtype(T)))
+            output.SetFromVector(self._vectors.Array(self._ReadState(context)[self._n:]))
 
         def _MakeOutput(self, index):
             """qdot (0), r (1) or rdot (2)."""
             def Calc(context, output):
                 x = self._ReadState(context)
                 n = self._n
-                if T is float:
-                    output.SetFromVector(np.array(self._outputs_fn(x[:n], x[n:])[index]))
-                    return
-                q, eta = np.array(x[:n], dtype=object), np.array(x[n:], dtype=object)
-                model = self._model
-                value = (model.CalcQdot(q, eta), model.CalcPosture(q),
-                         model.CalcPostureVelocity(q, eta))[index]
-                output.SetFromVector(np.asarray(value, dtype=object))
+                output.SetFromVector(self._vectors.Array(self._outputs_fn(x[:n], x[n:])[index]))
 
             return Calc
 
         def _CalcLambda(self, context, output):
-            x = self._ReadState(context)
-            tau = self._ReadTau(context)
+            x, tau = self._ReadState(context), self._ReadTau(context)
             n = self._n
             ws = self._workspace.Eval(context)
-            if T is float:
-                output.SetFromVector(np.array(self._lambda_fn(ws, x[:n], x[n:], tau)))
-                return
-            output.SetFromVector(self._dynamics.CalcConstraintForce(x[:n], x[n:], tau,
-                                                                    workspace=ws))
+            output.SetFromVector(self._vectors.Array(self._lambda_fn(ws, x[:n], x[n:], tau)))
 
     return Impl
-
-
-def _Dtype(T):
-    return float if T is float else object
 
 
 #: The float plant: ``MobileManipulatorPlant(robot, dynamics=None)``.

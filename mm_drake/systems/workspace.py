@@ -15,14 +15,15 @@ if TYPE_CHECKING:
     from mm_drake.dynamics.multibody import MultibodyWorkspace
     from mm_drake.dynamics.reduced import ReducedDynamics
 
-__all__ = ["DeclareScratch", "DeclareWorkspace", "WorkspaceEntry"]
+__all__ = ["DeclareCached", "DeclareScratch", "DeclareWorkspace", "WorkspaceEntry"]
 
 
 class WorkspaceEntry:
-    """A system's workspace cache entry, by index: ``Eval(context)`` is the workspace in that
-    context. It holds the system and the entry's index, not pydrake's ``CacheEntry`` object:
-    a system that keeps its ``CacheEntry`` (which keeps the system alive from C++) is never
-    garbage collected (drake 1.58); this reference is plain Python, which the collector sees."""
+    """A system's cache entry (a workspace, scratch or a cached value), by index:
+    ``Eval(context)`` is its value in that context. It holds the system and the entry's index,
+    not pydrake's ``CacheEntry`` object: a system that keeps its ``CacheEntry`` (which keeps
+    the system alive from C++) is never garbage collected (drake 1.58); this reference is plain
+    Python, which the collector sees."""
 
     __slots__ = ("_system", "_index")
 
@@ -31,7 +32,7 @@ class WorkspaceEntry:
         self._index = index
 
     def Eval(self, context: Context_) -> MultibodyWorkspace:
-        """The workspace of ``context`` (the system's own context)."""
+        """The value in ``context`` (the system's own context)."""
         return self._system.get_cache_entry(self._index).Eval(context)
 
 
@@ -51,6 +52,20 @@ def DeclareScratch(system: LeafSystem_, description: str,
         description=description,
         value_producer=ValueProducer(allocate=Allocate, calc=Calc),
         prerequisites_of_calc={system.nothing_ticket()})
+    return WorkspaceEntry(system, entry.cache_index())
+
+
+def DeclareCached(system: LeafSystem_, description: str,
+                  calc: Callable[[Context_, AbstractValue], None],
+                  prerequisites: set) -> WorkspaceEntry:
+    """Declares, on a LeafSystem, a cache entry holding a Python value that
+    ``calc(context, value)`` computes (``value.set_value(...)``) and Drake recomputes only when
+    one of ``prerequisites`` (tickets) changes: one evaluation that several outputs read.
+    Returns a :class:`WorkspaceEntry` (``entry.Eval(context)`` is the value)."""
+    entry = system.DeclareCacheEntry(
+        description=description,
+        value_producer=ValueProducer(allocate=lambda: AbstractValue.Make(()), calc=calc),
+        prerequisites_of_calc=prerequisites)
     return WorkspaceEntry(system, entry.cache_index())
 
 
