@@ -38,7 +38,7 @@ NULL_DAMPING_RANGE = (1.0, 3.0)
 
 
 def _Campaigns(runs, duration, grid, seed):
-    base = replace(PAPER_EXAMPLE.AsScenario(duration=duration), initial_task_error=(0, 0, 0))
+    base = replace(PAPER_EXAMPLE, duration=duration, initial_task_error=(0, 0, 0))
     errors = Uniform((-0.1, -0.1, -0.2), (0.1, 0.1, 0.2))
     continuous = Campaign(name="continuous_gains", scenario=base, samples=runs, seed=seed, vary={
         "natural_frequency": Uniform(*OMEGA_RANGE),

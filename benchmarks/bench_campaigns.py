@@ -52,7 +52,7 @@ from mm_drake.scenarios.paper_example import PAPER_EXAMPLE
 
 
 def _Campaign(runs, duration):
-    base = replace(PAPER_EXAMPLE.AsScenario(duration=duration), initial_task_error=(0, 0, 0))
+    base = replace(PAPER_EXAMPLE, duration=duration, initial_task_error=(0, 0, 0))
     return Campaign(name="bench", scenario=base, samples=runs, seed=1, vary={
         "initial_task_error": Uniform((-0.2, -0.2, -0.3), (0.2, 0.2, 0.3))})
 

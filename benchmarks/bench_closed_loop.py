@@ -59,7 +59,7 @@ import tempfile
 import time
 from collections import defaultdict
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from importlib.metadata import version
 
 import numpy as np
@@ -76,24 +76,31 @@ class Case:
     title: str
     config: object
     make_robot: Callable
-    build: Callable  # (config, duration=, robot=, **BuildClosedLoop options) -> ClosedLoop
+    build: Callable  # (scenario, duration=, robot=, **scenario fields) -> ClosedLoop
     native_v0: tuple
+
+
+def _Build(scenario, duration=None, robot=None, **fields):
+    """The scenario's closed loop on ``robot``, over ``duration``, with ``fields`` replaced."""
+    if duration is not None:
+        fields["duration"] = duration
+    return replace(scenario, **fields).Build(robot)
 
 
 def _Pioneer():
     from mm_drake.robots import PioneerCyton5Dof
-    from mm_drake.scenarios.paper_example import PAPER_EXAMPLE, BuildPaperExample
+    from mm_drake.scenarios.paper_example import PAPER_EXAMPLE
 
     return Case("Paper example (Figure 2 scenario)", PAPER_EXAMPLE, PioneerCyton5Dof,
-                BuildPaperExample, (0.3, 0.05, 0.3, 0.1, 0.1))
+                _Build, (0.3, 0.05, 0.3, 0.1, 0.1))
 
 
 def _Tiago():
     from mm_drake.robots import Tiago
-    from mm_drake.scenarios.tiago_example import TIAGO_EXAMPLE, BuildTiagoExample
+    from mm_drake.scenarios.tiago_example import TIAGO_EXAMPLE
 
     # Base (x, y, φ) rates, then the torso [m/s] and the seven arm joints [rad/s].
-    return Case("TIAGo scenario (pose_so3)", TIAGO_EXAMPLE, Tiago, BuildTiagoExample,
+    return Case("TIAGo scenario (pose_so3)", TIAGO_EXAMPLE, Tiago, _Build,
                 (0.3, 0.0, 0.3, 0.05) + (0.1,) * 7)
 
 

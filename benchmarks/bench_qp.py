@@ -25,6 +25,7 @@ from __future__ import annotations
 import sys
 import time
 import warnings
+from dataclasses import replace
 
 import numpy as np
 from timing import PerCall
@@ -119,7 +120,7 @@ def PinkStep():
 
 def RealTimeFactors():
     robot = Tiago()
-    trajectory = TIAGO_EXAMPLE.MakeTrajectory(5.0)
+    trajectory = replace(TIAGO_EXAMPLE, duration=5.0).MakeTrajectory()
     print("\nTIAGo's closed loop, 5 s of its 6-D circle (scenarios.tiago_example), real-time "
           "factor (simulated / wall s)")
     for label, kwargs, log_period in (

@@ -58,7 +58,7 @@ def BenchCalls():
             stacked = trajectory.EvalStacked(1.0)
             desired = [stacked[:6], stacked[6:12], stacked[12:]]
         for mode in MODES:
-            c = TaskSpaceController(robot, C.Kp, C.Kd, null_space=mode)
+            c = TaskSpaceController(robot, *C.Gains(), null_space=mode)
             f = c.ControlFunction()
             ws = c.dynamics.CreateWorkspace()
             us = _Both(f, lambda fn, ws=ws, q=q, eta=eta, d=desired: fn(ws, q, eta, *d))
@@ -80,17 +80,14 @@ def BenchCalls():
 def BenchScenario(duration):
     from mm_drake.analysis.verification import JointLimitMargin
     from mm_drake.robots import Tiago
-    from mm_drake.scenarios.tiago_example import TIAGO_EXAMPLE, BuildTiagoExample
-    from mm_drake.systems.closed_loop import Simulate
+    from mm_drake.scenarios.tiago_example import TIAGO_EXAMPLE
 
     robot = Tiago()
     print(f"\nthe TIAGo scenario, {duration:g} s{'':<28} {'evals':>7} {'wall s':>7} "
           f"{'us/eval':>8} {'margin':>8}")
     for mode in MODES:
-        config = replace(TIAGO_EXAMPLE, null_space=mode)
-        loop = BuildTiagoExample(config, duration=duration, robot=robot)
-        result = Simulate(loop, duration, q0=config.q0, eta0=config.eta0,
-                          accuracy=config.accuracy)
+        result = replace(TIAGO_EXAMPLE, null_space=mode, duration=duration).Run(
+            robot, limits="ignore")  # the margin column says how close the joints came
         n, wall = result.stats["derivative_evaluations"], result.stats["wall_time"]
         print(f"{mode:<58} {n:>7d} {wall:>7.2f} {1e6 * wall / n:>8.1f} "
               f"{JointLimitMargin(robot, result.q):>8.3f}")

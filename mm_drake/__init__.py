@@ -116,12 +116,10 @@ _EXPORTS = {
     "TeleopSession": "mm_drake.teleop.session",
     # scenarios
     "Scenario": "mm_drake.scenarios.scenario",
+    "LawOptions": "mm_drake.control.task_space",
     "PAPER_EXAMPLE": "mm_drake.scenarios.paper_example",
-    "BuildPaperExample": "mm_drake.scenarios.paper_example",
-    "RunPaperExample": "mm_drake.scenarios.paper_example",
     "TIAGO_EXAMPLE": "mm_drake.scenarios.tiago_example",
-    "BuildTiagoExample": "mm_drake.scenarios.tiago_example",
-    "RunTiagoExample": "mm_drake.scenarios.tiago_example",
+    "RunExample": "mm_drake.scenarios.example_run",
     # analysis
     "ConstraintMargins": "mm_drake.analysis.qp_plots",
     "PlotQpRun": "mm_drake.analysis.qp_plots",

@@ -161,7 +161,7 @@ def _Base():
 
     from mm_drake.scenarios.paper_example import PAPER_EXAMPLE
 
-    return replace(PAPER_EXAMPLE.AsScenario(duration=1.0), initial_task_error=(0.0, 0.0, 0.0))
+    return replace(PAPER_EXAMPLE, duration=1.0, initial_task_error=(0.0, 0.0, 0.0))
 
 
 @pytest.mark.parametrize("make, message", [

@@ -102,8 +102,7 @@ def _Campaign(samples):
 
     from mm_drake.scenarios.paper_example import PAPER_EXAMPLE
 
-    scenario = replace(PAPER_EXAMPLE.AsScenario(duration=1.0),
-                       initial_task_error=(0.0, 0.0, 0.0))
+    scenario = replace(PAPER_EXAMPLE, duration=1.0, initial_task_error=(0.0, 0.0, 0.0))
     return Campaign(scenario=scenario, samples=samples,
                     vary={"initial_task_error[0]": Uniform(-0.1, 0.1)})
 

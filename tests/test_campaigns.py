@@ -45,7 +45,7 @@ DURATION = 1.0
 
 
 def _Base(duration=DURATION):
-    return replace(PAPER_EXAMPLE.AsScenario(duration=duration), initial_task_error=(0.0, 0.0,
+    return replace(PAPER_EXAMPLE, duration=duration, initial_task_error=(0.0, 0.0,
                                                                                       0.0))
 
 

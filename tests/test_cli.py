@@ -8,6 +8,7 @@ import shutil
 import subprocess
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -250,7 +251,6 @@ def no_work(monkeypatch):
     monkeypatch.setattr(cli, "_SimulateScenario", Forbidden)
     monkeypatch.setattr(cli, "_PreparedRun", Forbidden)
     monkeypatch.setattr(cli, "_RunChecks", Forbidden)
-    monkeypatch.setattr("mm_drake.scenarios.paper_example.BuildPaperExample", Forbidden)
 
 
 def _BadFolders(tmp_path):
@@ -445,8 +445,9 @@ def test_help_states_the_defaults_the_command_uses(command, monkeypatch, tmp_pat
     assert used["duration"] == (paper.duration if command == "simulate" else 10.0)
     assert used["accuracy"] == paper.accuracy and used["integrator"] == paper.integrator
     assert used["max_derivative_evaluations"] == int(stated["--max-evaluations"])
-    np.testing.assert_array_equal(used["Kp"], paper.Kp)
-    np.testing.assert_array_equal(used["Kd"], paper.Kd)
+    kp, kd = paper.Gains()
+    np.testing.assert_array_equal(used["Kp"], kp * np.eye(3))
+    np.testing.assert_array_equal(used["Kd"], kd * np.eye(3))
     assert type(used["trajectory"]).__name__ == "Circle" and used["controller"] == "analytic"
     assert stated["--robot"] == "pioneer"
     assert (tmp_path / stated["--out"]).is_dir()
@@ -539,8 +540,8 @@ def test_the_robots_own_runs_are_the_example_scenarios(robot, module, name):
     from mm_drake.scenarios.default import RobotScenario
 
     example = getattr(importlib.import_module(module), name)
-    assert RobotScenario(robot) == example.AsScenario()
-    assert RobotScenario(robot, duration=3.0) == example.AsScenario(3.0)
+    assert RobotScenario(robot) == example
+    assert RobotScenario(robot, duration=3.0) == replace(example, duration=3.0)
 
 
 def test_version():

@@ -263,12 +263,12 @@ def test_robot_options_give_the_default_run_even_to_a_robot_with_its_own():
 
 
 def test_the_lemniscate_scenario_starts_off_its_path_by_the_stated_offset(robot):
-    """PaperExampleConfig.AsLemniscateScenario: at rest, the heading the path's at t = 0, the
+    """PaperLemniscateScenario: at rest, the heading the path's at t = 0, the
     end effector (+0.1, −0.05) m from r_d(0)."""
-    from mm_drake.scenarios.paper_example import PAPER_EXAMPLE
+    from mm_drake.scenarios.paper_example import PaperLemniscateScenario
     from mm_drake.trajectories import Lemniscate
 
-    scenario = PAPER_EXAMPLE.AsLemniscateScenario(2.0)
+    scenario = PaperLemniscateScenario(2.0)
     trajectory = scenario.MakeTrajectory(robot.model)
     assert isinstance(trajectory, Lemniscate) and scenario.duration == 2.0
     r_d0 = trajectory.value(0.0)[:, 0]

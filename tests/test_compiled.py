@@ -20,6 +20,7 @@ import subprocess
 import sys
 import threading
 import traceback
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -143,9 +144,9 @@ def test_generated_dynamics_and_control_give_pythons_bits():
     """TIAGo's closed loop (calls into Drake, guards, thousands of instructions): the compiled
     control law, state derivative, constraint force, outputs and desired pose against their
     Python functions at random states."""
-    from mm_drake.scenarios.tiago_example import TIAGO_EXAMPLE, BuildTiagoExample
+    from mm_drake.scenarios.tiago_example import TIAGO_EXAMPLE
 
-    loop = BuildTiagoExample(TIAGO_EXAMPLE, log_period=None)
+    loop = replace(TIAGO_EXAMPLE, log_period=None).Build()
     control = loop.controller.ControlFunction()
     dynamics = loop.plant_dynamics
     derivative = dynamics.StateDerivativeFunction()
@@ -177,12 +178,12 @@ def test_closed_loops_run_compiled_and_never_fall_back():
     """The paper example and the TIAGo scenario, simulated with loggers: the generated functions
     of the hot path (control, state derivative, desired pose) and of the logged signals are
     compiled, and none handed a call to Python."""
-    from mm_drake.scenarios.paper_example import PAPER_EXAMPLE, BuildPaperExample
-    from mm_drake.scenarios.tiago_example import TIAGO_EXAMPLE, BuildTiagoExample
+    from mm_drake.scenarios.paper_example import PAPER_EXAMPLE
+    from mm_drake.scenarios.tiago_example import TIAGO_EXAMPLE
     from mm_drake.systems.closed_loop import Simulate, _GenerateSignals
 
-    for config, build in ((PAPER_EXAMPLE, BuildPaperExample), (TIAGO_EXAMPLE, BuildTiagoExample)):
-        loop = build(config, duration=1.0)
+    for config in (PAPER_EXAMPLE, TIAGO_EXAMPLE):
+        loop = replace(config, duration=1.0).Build()
         Simulate(loop, 1.0, q0=config.q0, eta0=config.eta0, accuracy=config.accuracy)
         fns = [loop.controller.ControlFunction(), loop.plant_dynamics.StateDerivativeFunction(),
                _GenerateSignals(loop.controller.law, loop.controller_dynamics,
@@ -199,9 +200,9 @@ def test_one_compiled_function_in_two_threads_gives_the_sequential_results():
     workspace, the threads forced to switch as often as possible: the same bits as one after
     the other (the compiled function keeps its values on its own stack; a switch can only come
     at its calls into Drake)."""
-    from mm_drake.scenarios.tiago_example import TIAGO_EXAMPLE, BuildTiagoExample
+    from mm_drake.scenarios.tiago_example import TIAGO_EXAMPLE
 
-    loop = BuildTiagoExample(TIAGO_EXAMPLE, log_period=None)
+    loop = replace(TIAGO_EXAMPLE, log_period=None).Build()
     control = loop.controller.ControlFunction()
     assert control is not control.python
     rng = np.random.default_rng(11)

@@ -11,12 +11,13 @@ import pickle
 import sys
 import threading
 from concurrent.futures import ProcessPoolExecutor
+from dataclasses import replace
 from multiprocessing import get_context
 
 import numpy as np
 import pytest
 
-from mm_drake.scenarios.paper_example import PAPER_EXAMPLE, BuildPaperExample
+from mm_drake.scenarios.paper_example import PAPER_EXAMPLE
 from mm_drake.scenarios.scenario import Scenario
 from mm_drake.systems.closed_loop import Simulate
 
@@ -36,7 +37,7 @@ def _AssertSame(a, b):
 
 
 def test_two_simulators_of_one_diagram_in_two_threads():
-    closed_loop = BuildPaperExample(PAPER_EXAMPLE, duration=DURATION)
+    closed_loop = replace(PAPER_EXAMPLE, duration=DURATION).Build()
     sequential = [_Run(closed_loop, q0) for q0 in STARTS]
     results = [None, None]
     errors = []
@@ -69,13 +70,12 @@ def _RunScenario(scenario):
 
 
 def test_worker_processes_build_their_own_loops_from_a_pickled_scenario():
-    scenarios = [PAPER_EXAMPLE.AsScenario(duration=DURATION)]
+    scenarios = [replace(PAPER_EXAMPLE, duration=DURATION)]
     scenarios.append(Scenario(**{**scenarios[0].AsDict(), "q0": STARTS[1]}))
     assert pickle.loads(pickle.dumps(scenarios[0])) == scenarios[0]
     sequential = [_RunScenario(s) for s in scenarios]
-    # The scenario is the paper example itself: the same numbers as BuildPaperExample's loop.
-    _AssertSame(scenarios[0].Run(), _Run(BuildPaperExample(PAPER_EXAMPLE, duration=DURATION),
-                                         STARTS[0]))
+    # The scenario's run is its closed loop simulated from its start: the same numbers.
+    _AssertSame(scenarios[0].Run(), _Run(scenarios[0].Build(), STARTS[0]))
     with ProcessPoolExecutor(max_workers=2, mp_context=get_context("spawn")) as pool:
         parallel = list(pool.map(_RunScenario, scenarios))
     for got, expected in zip(parallel, sequential):
@@ -92,7 +92,7 @@ def test_a_closed_loop_no_longer_used_is_garbage_collected():
 
     from pydrake.systems.framework import LeafSystem
 
-    from mm_drake.scenarios.paper_example import PAPER_EXAMPLE, BuildPaperExample
+    from mm_drake.scenarios.paper_example import PAPER_EXAMPLE
 
     class Bare(LeafSystem):
         def __init__(self):
@@ -103,7 +103,7 @@ def test_a_closed_loop_no_longer_used_is_garbage_collected():
     gc.collect()
     if bare() is not None:
         pytest.skip("this drake keeps every Python LeafSystem alive (drake issue #22515)")
-    closed_loop = BuildPaperExample(PAPER_EXAMPLE)
+    closed_loop = PAPER_EXAMPLE.Build()
     refs = [weakref.ref(s) for s in (closed_loop.diagram, closed_loop.plant,
                                      closed_loop.controller, closed_loop.source)]
     del closed_loop

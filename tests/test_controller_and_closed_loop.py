@@ -35,7 +35,8 @@ from mm_drake.control.task_space import (
 from mm_drake.kinematics.scalar import FLOAT
 from mm_drake.robots import PioneerCyton5Dof
 from mm_drake.robots.pioneer_cyton import LINK4_LENGTH
-from mm_drake.scenarios.paper_example import PAPER_EXAMPLE, PIONEER_3DX_TOP_SPEED, RunPaperExample
+from mm_drake.scenarios.example_run import RunExample
+from mm_drake.scenarios.paper_example import PAPER_EXAMPLE, PIONEER_3DX_TOP_SPEED
 from mm_drake.systems.closed_loop import (
     STALE_CACHE_SCHEMES,
     BuildClosedLoop,
@@ -427,7 +428,7 @@ def test_mass_error_of_20_percent_gives_a_bounded_error(robot, model, mass_facto
 
 
 def test_paper_example_runs_converges_and_respects_the_speed_limit(tmp_path):
-    run = RunPaperExample(tmp_path)
+    run = RunExample(PAPER_EXAMPLE, tmp_path, "paper_example")
     result = run.result
     assert result.times[-1] == pytest.approx(PAPER_EXAMPLE.duration)
     e = result.posture_error

@@ -6,23 +6,23 @@ from pathlib import Path
 import pytest
 
 from mm_drake.analysis.visualization import NormalizeGraphvizIds
-from mm_drake.scenarios.paper_example import BuildPaperExample
+from mm_drake.scenarios.paper_example import PAPER_EXAMPLE
 
 DIAGRAMS = Path(__file__).resolve().parents[1] / "diagrams"
 
 
 def test_committed_closed_loop_dot_is_current():
     committed = (DIAGRAMS / "closed_loop.dot").read_text(encoding="utf-8")
-    fresh = NormalizeGraphvizIds(BuildPaperExample().diagram.GetGraphvizString())
+    fresh = NormalizeGraphvizIds(PAPER_EXAMPLE.Build().diagram.GetGraphvizString())
     assert fresh == committed, (
         "diagrams/closed_loop.dot is stale: regenerate it with `.venv/bin/mm-drake diagram`")
 
 
 def test_normalized_ids_do_not_depend_on_what_was_built_before():
-    first = NormalizeGraphvizIds(BuildPaperExample().diagram.GetGraphvizString())
+    first = NormalizeGraphvizIds(PAPER_EXAMPLE.Build().diagram.GetGraphvizString())
     for _ in range(2):
-        BuildPaperExample()  # advances Drake's global system-id counter
-    assert NormalizeGraphvizIds(BuildPaperExample().diagram.GetGraphvizString()) == first
+        PAPER_EXAMPLE.Build()  # advances Drake's global system-id counter
+    assert NormalizeGraphvizIds(PAPER_EXAMPLE.Build().diagram.GetGraphvizString()) == first
 
 
 def test_committed_svgs_show_the_systems():

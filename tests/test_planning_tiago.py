@@ -39,7 +39,7 @@ from mm_drake.planning import (
 )
 from mm_drake.planning.transcription import DistanceRows
 from mm_drake.robots import Tiago
-from mm_drake.scenarios.tiago_example import TiagoExampleConfig
+from mm_drake.scenarios.tiago_example import TIAGO_EXAMPLE
 from mm_drake.scene import Box, DistanceQuery, Scene
 
 #: The box: 0.3 m deep, 1.2 m wide, 1.8 m tall (TIAGo's tool reaches about 1.70 m at most:
@@ -63,7 +63,7 @@ def _Quiet(fn, *args, **kwargs):
 @pytest.fixture(scope="module")
 def problem():
     robot = Tiago()
-    q0 = np.array(TiagoExampleConfig().q0, dtype=float)
+    q0 = np.array(TIAGO_EXAMPLE.q0, dtype=float)
     X0 = robot.model.CalcEndEffectorPose(q0)
     target = RigidTransform(RotationMatrix(X0.rotation().matrix()), TARGET_POSITION)
     goal = EndEffectorGoal(target)

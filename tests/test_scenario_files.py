@@ -14,7 +14,7 @@ from mm_drake.scenarios.scenario import LoadScenario, Scenario, ScenarioFromDict
 
 @pytest.mark.parametrize("suffix", [".toml", ".yaml"])
 def test_a_saved_scenario_loads_back_equal(tmp_path, suffix):
-    paper = PAPER_EXAMPLE.AsScenario(duration=3.0)
+    paper = replace(PAPER_EXAMPLE, duration=3.0)
     others = [
         paper,
         # Every kind of value: a matrix gain, None fields, options, an initial error.
@@ -38,7 +38,7 @@ def test_a_saved_scenario_loads_back_equal(tmp_path, suffix):
 
 
 def test_the_paper_scenario_is_omega_n_two_and_runs_as_its_config(robot):
-    scenario = PAPER_EXAMPLE.AsScenario()
+    scenario = PAPER_EXAMPLE
     assert scenario.natural_frequency == PAPER_EXAMPLE.natural_frequency
     assert scenario.Gains() == (4.0, 4.0)
     assert Scenario().Gains() == (4.0, 4.0)  # the defaults are the paper's gains
@@ -139,7 +139,7 @@ def test_a_run_starts_with_the_stated_posture_error(robot):
     """initial_task_error: q0 is found (Gauss-Newton from the q0 given) so that r_d(0) - r(q0)
     is the stated error; the logged error at t = 0 is that error."""
     error0 = (0.15, -0.12, 0.25)
-    scenario = replace(PAPER_EXAMPLE.AsScenario(duration=0.5), initial_task_error=error0)
+    scenario = replace(PAPER_EXAMPLE, duration=0.5, initial_task_error=error0)
     q0, eta0 = scenario.InitialState(robot.model)
     r_d0 = scenario.MakeTrajectory().value(0.0)[:, 0]
     np.testing.assert_allclose(r_d0 - robot.model.CalcPosture(q0), error0, rtol=0, atol=1e-10)
@@ -158,7 +158,7 @@ def test_a_pose_so3_run_starts_with_the_stated_position_and_rotation_error(tiago
     from mm_drake.scenarios.tiago_example import TIAGO_EXAMPLE
 
     error0 = np.array([0.05, -0.03, 0.02, 0.2, -0.1, 0.15])  # m, then a rotation vector (rad)
-    scenario = replace(TIAGO_EXAMPLE.AsScenario(duration=0.02), initial_task_error=tuple(error0))
+    scenario = replace(TIAGO_EXAMPLE, duration=0.02, initial_task_error=tuple(error0))
     q0, _ = scenario.InitialState(tiago.model)
     r_d0 = scenario.MakeTrajectory(tiago.model).value(0.0)[:, 0]
     X_WE = tiago.model.CalcEndEffectorPose(q0)

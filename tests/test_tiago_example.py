@@ -8,6 +8,7 @@ solution's, e^(−10) (e0 + (ė0 + 2 e0) 5) <= 1.2e-4 per coordinate: bound 2e-4
 """
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -16,13 +17,10 @@ from pydrake.math import RotationMatrix
 from mm_drake.analysis import verification as V
 from mm_drake.analysis.plots import DrawJointLimits, DrawPostureError
 from mm_drake.robots import Tiago
-from mm_drake.scenarios.tiago_example import (
-    TIAGO_EXAMPLE,
-    TIAGO_TOP_SPEED,
-    BuildTiagoExample,
-    RunTiagoExample,
-)
-from mm_drake.systems.closed_loop import Simulate
+from mm_drake.scenarios.example_run import RunExample
+from mm_drake.scenarios.tiago_example import TIAGO_EXAMPLE, TIAGO_TOP_SPEED
+from mm_drake.systems.closed_loop import BuildClosedLoop, Simulate
+from mm_drake.trajectories import PoseCircle
 
 
 def test_the_stated_start(tiago):
@@ -58,8 +56,7 @@ def test_a_whole_lap_keeps_every_joint_inside_its_limits(tiago):
     closest, stays 0.04 m away), the error converged to eq. 10's analytic solution, the base
     below TIAGo's top speed."""
     C = TIAGO_EXAMPLE
-    loop = BuildTiagoExample(robot=tiago)
-    result = Simulate(loop, C.duration, q0=C.q0, eta0=C.eta0, accuracy=C.accuracy)
+    result = C.Run(robot=tiago)
     margin = V.JointLimitMargin(tiago, result.q)
     assert margin > 0.03, margin
     e, ed = result.posture_error, result.posture_error_rate
@@ -73,7 +70,7 @@ def test_a_whole_lap_keeps_every_joint_inside_its_limits(tiago):
 
 
 def test_short_run_converges_and_writes_its_figures(tiago, tmp_path):
-    run = RunTiagoExample(tmp_path, duration=5.0, robot=tiago)
+    run = RunExample(TIAGO_EXAMPLE, tmp_path, "tiago_example", duration=5.0, robot=tiago)
     names = {p.name for p in run.files}
     for stem in ("posture_error", "path", "actuators", "constraint_and_manipulability",
                  "joint_limits"):
@@ -99,17 +96,22 @@ def test_short_run_converges_and_writes_its_figures(tiago, tmp_path):
     assert all(0.0 < ln.get_ydata().min() and ln.get_ydata().max() < 1.0 for ln in lines)
 
 
-def test_as_scenario_is_the_same_run(tiago):
-    """The plain-data Scenario builds the same closed loop: the same samples, bit for bit."""
-    C = TIAGO_EXAMPLE
-    direct = Simulate(BuildTiagoExample(robot=tiago, duration=1.0), 1.0, q0=C.q0, eta0=C.eta0,
-                      accuracy=C.accuracy)
-    scenario = C.AsScenario(duration=1.0)
-    via = scenario.Run(robot=tiago)
+def test_the_scenario_is_the_run_its_numbers_describe(tiago):
+    """The Scenario builds the closed loop its numbers describe, built by hand: the same
+    samples, bit for bit."""
+    C = replace(TIAGO_EXAMPLE, duration=1.0)
+    options = {k: v for k, v in C.trajectory.items() if k != "kind"}
+    by_hand = BuildClosedLoop(tiago, PoseCircle(**options, duration=1.0), 4.0 * np.eye(6),
+                              4.0 * np.eye(6), null_space="joint_limits",
+                              null_space_damping=2.0, limit_gain=100.0, limit_margin=0.1,
+                              log_manipulability_gain=2.0, desired_input="stacked")
+    direct = Simulate(by_hand, 1.0, q0=C.q0, eta0=C.eta0, accuracy=C.accuracy)
+    via = C.Run(robot=tiago)
     np.testing.assert_array_equal(direct.q, via.q)
     np.testing.assert_array_equal(direct.posture_error, via.posture_error)
 
 
-def test_the_scenario_needs_tiago_with_the_so3_task():
-    with pytest.raises(ValueError, match="needs TIAGo with the task 'pose_so3'"):
-        BuildTiagoExample(robot=Tiago(task="pose"))
+def test_the_scenario_refuses_a_robot_of_another_task():
+    with pytest.raises(ValueError, match="the robot given has the task 'pose'; the scenario's "
+                                         "robot 'tiago' has the task 'pose_so3'"):
+        TIAGO_EXAMPLE.Build(Tiago(task="pose"))

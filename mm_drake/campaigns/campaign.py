@@ -3,7 +3,7 @@ successful run.
 
     campaign = Campaign(
         name="mass_error",
-        scenario=PAPER_EXAMPLE.AsScenario(duration=10.0),
+        scenario=replace(PAPER_EXAMPLE, duration=10.0),
         vary={"controller_mass_scale": Grid((0.8, 1.0, 1.2)),
               "initial_task_error[0]": Uniform(-0.1, 0.1)},
         samples=4, seed=1)

@@ -26,7 +26,7 @@ from pydrake.systems.primitives import LogVectorOutput
 
 from mm_drake.contact.twin import MONITOR_FIELDS, ContactTwin
 from mm_drake.control.qp import DEFAULT_CONTROL_PERIOD, QpOptions
-from mm_drake.control.task_space import DEFAULT_NULL_SPACE
+from mm_drake.control.task_space import LawOptions
 from mm_drake.robots.robot import Robot
 from mm_drake.systems.controller import TaskSpaceController
 from mm_drake.systems.desired import DesiredPostureSource
@@ -110,13 +110,14 @@ class ContactResult:
 def BuildContactClosedLoop(robot: Robot, trajectory: Trajectory, Kp: npt.ArrayLike,
                            Kd: npt.ArrayLike, *, parameters: ContactParameters | None = None,
                            controller_dynamics: ReducedDynamics | None = None,
-                           null_space: str = DEFAULT_NULL_SPACE, log_period: float = 0.01,
+                           law_options: LawOptions | None = None, log_period: float = 0.01,
                            controller: str = "analytic", qp: QpOptions | None = None,
                            scene: object = None, **controller_options) -> ContactClosedLoop:
     """The twin of ``robot`` under the task-space controller (see the module docstring).
 
-    Args are those of ``BuildClosedLoop`` (the controller's options: ``null_space``,
-    ``actuator_limits``, ...; ``controller="qp"`` with its ``qp`` options and ``scene``), and
+    Args are those of ``BuildClosedLoop`` (the controller's options: ``law_options`` and its
+    fields as keywords, ``null_space``, ..., ``actuator_limits``; ``controller="qp"`` with its
+    ``qp`` options and ``scene``), and
     ``parameters``: the twin's :class:`ContactParameters`. ``log_period`` [s] must be a
     multiple of the plant's step. The QP runs at the twin's step (its ``qp.period`` must be
     that step or left at its default): the discrete plant holds τ over each step, as it holds
@@ -129,7 +130,7 @@ def BuildContactClosedLoop(robot: Robot, trajectory: Trajectory, Kp: npt.ArrayLi
 
     CheckControllerOptions("BuildContactClosedLoop", controller_options,
                            "qp" if controller == "qp" else None,
-                           ("parameters", "controller_dynamics", "null_space", "log_period",
+                           ("parameters", "controller_dynamics", "law_options", "log_period",
                             "controller", "qp", "scene"))
     twin = ContactTwin(robot, parameters) if scene is None else ContactTwin(
         robot, parameters, scene=scene)
@@ -162,11 +163,11 @@ def BuildContactClosedLoop(robot: Robot, trajectory: Trajectory, Kp: npt.ArrayLi
         from mm_drake.systems.sampled import QpTaskSpaceController
 
         system = QpTaskSpaceController(robot, Kp, Kd, options=qp, dynamics=controller_dynamics,
-                                       null_space=null_space, scene=scene, hold=False,
+                                       law_options=law_options, scene=scene, hold=False,
                                        **controller_options)
     else:
         system = TaskSpaceController(robot, Kp, Kd, dynamics=controller_dynamics,
-                                     null_space=null_space, desired_input="stacked",
+                                     law_options=law_options, desired_input="stacked",
                                      **controller_options)
     controller = builder.AddNamedSystem("controller", system)
     source = builder.AddNamedSystem("desired_posture", DesiredPostureSource(trajectory))

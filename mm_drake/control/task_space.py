@@ -108,7 +108,7 @@ Units: SI (m, rad, s).
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, replace
 from types import SimpleNamespace
 from typing import TYPE_CHECKING
 
@@ -127,7 +127,7 @@ from mm_drake.kinematics.algebra import (
 )
 from mm_drake.kinematics.model import MobileManipulatorModel
 from mm_drake.kinematics.scalar import Dual, DualOf, Require, Select, Tangent
-from mm_drake.validation import NonNegative
+from mm_drake.validation import CheckedKeywords, CheckKeywords, NonNegative, Positive
 
 if TYPE_CHECKING:
     import numpy.typing as npt
@@ -144,6 +144,7 @@ __all__ = [
     "DEFAULT_NULL_SPACE",
     "DEFAULT_NULL_SPACE_DAMPING",
     "DampingSquared",
+    "LawOptions",
     "LawStructure",
     "NULL_SPACE_MODES",
     "SingularTaskJacobianError",
@@ -211,7 +212,130 @@ class SingularityDamping:
         return (isinstance(other, SingularityDamping) and self.threshold == other.threshold
                 and self.max_damping == other.max_damping)
 
-    __hash__ = None
+    def __hash__(self):
+        return hash((self.threshold, self.max_damping))
+
+
+def _FrozenNumbers(name, value):
+    """A vector or a pair of vectors as tuples of floats (None kept): what LawOptions holds, so
+    that it compares, hashes and is written to a file as plain data."""
+    if value is None:
+        return None
+    try:
+        if name == "position_limits":
+            lower, upper = value
+            return (tuple(float(x) for x in np.asarray(lower, dtype=float).reshape(-1)),
+                    tuple(float(x) for x in np.asarray(upper, dtype=float).reshape(-1)))
+        return tuple(float(x) for x in np.asarray(value, dtype=float).reshape(-1))
+    except (TypeError, ValueError):
+        what = ("(lower, upper), two vectors of q's limits (±inf where there is none)"
+                if name == "position_limits" else "one positive number per actuator")
+        raise ValueError(f"LawOptions: {name} must be {what}; got {value!r}") from None
+
+
+@CheckedKeywords
+@dataclass(frozen=True)
+class LawOptions:
+    """Everything of the task-space law but its gains K_p and K_d: the one declaration of the
+    law's options and their defaults, for :class:`TaskSpaceLaw`, the controller systems, a
+    closed loop and a :class:`~mm_drake.scenarios.scenario.Scenario`. Frozen plain data: it
+    compares, hashes, and goes to and from a file's table (:meth:`AsDict`, :meth:`FromDict`).
+
+    Attributes:
+        null_space: one of :data:`NULL_SPACE_MODES` (see the module docstring).
+        null_space_damping: k_null >= 0 [1/s] (ignored for ``"none"``).
+        manipulability_gain: k_w >= 0, for ``"manipulability"``.
+        damping: the :class:`SingularityDamping` of B⁺ (also given as a table
+            ``{"threshold": w_0, "max_damping": λ_max}``).
+        position_limits: None or (lower, upper) of q, for ``"joint_limits"`` (a controller of
+            a robot fills in the robot's joint limits when None).
+        limit_gain: k_l >= 0 [1/s²], limit_margin: β in (0, 0.5), log_manipulability_gain:
+            k_m >= 0 [1/s²], for ``"joint_limits"``.
+        actuator_weights: None (the minimum-norm B⁺) or the weights W of the weighted right
+            inverse, one per actuator of the law.
+        base_weight: None or k > 0: the weights k for the base's actuators and 1 for the
+            others (not with ``actuator_weights``).
+
+    Raises:
+        ValueError: an unknown option (naming the close valid ones), a bad value (naming the
+            option, the value and what is expected).
+    """
+
+    null_space: str = DEFAULT_NULL_SPACE
+    null_space_damping: float = DEFAULT_NULL_SPACE_DAMPING
+    manipulability_gain: float = DEFAULT_MANIPULABILITY_GAIN
+    damping: SingularityDamping = field(default_factory=lambda: SingularityDamping())
+    position_limits: tuple | None = None
+    limit_gain: float = DEFAULT_LIMIT_GAIN
+    limit_margin: float = DEFAULT_LIMIT_MARGIN
+    log_manipulability_gain: float = DEFAULT_LOG_MANIPULABILITY_GAIN
+    actuator_weights: tuple | None = None
+    base_weight: float | None = None
+
+    def __post_init__(self):
+        def Set(name, value):
+            object.__setattr__(self, name, value)
+
+        if self.null_space not in NULL_SPACE_MODES:
+            raise ValueError(
+                f"null_space must be one of {list(NULL_SPACE_MODES)}; got {self.null_space!r}")
+        damping = self.damping
+        if isinstance(damping, dict):
+            CheckKeywords("LawOptions damping", damping, ("threshold", "max_damping"))
+            damping = SingularityDamping(**damping)
+        if damping is None:
+            damping = SingularityDamping()
+        if not isinstance(damping, SingularityDamping):
+            raise ValueError(f"damping must be a SingularityDamping; got {type(damping).__name__}")
+        Set("damping", damping)
+        Set("null_space_damping", NonNegative("null_space_damping k_null",
+                                              self.null_space_damping, "1/s"))
+        Set("manipulability_gain", NonNegative("manipulability_gain k_w",
+                                               self.manipulability_gain, "1/s^2"))
+        Set("limit_gain", NonNegative("limit_gain k_l", self.limit_gain, "1/s^2"))
+        Set("log_manipulability_gain", NonNegative("log_manipulability_gain k_m",
+                                                   self.log_manipulability_gain, "1/s^2"))
+        margin = NonNegative("limit_margin β", self.limit_margin, "of the joint's range")
+        if not 0.0 < margin < 0.5:
+            raise ValueError(f"limit_margin β must be in (0, 0.5) (a fraction of each joint's "
+                             f"range); got {self.limit_margin!r}")
+        Set("limit_margin", margin)
+        Set("position_limits", _FrozenNumbers("position_limits", self.position_limits))
+        Set("actuator_weights", _FrozenNumbers("actuator_weights", self.actuator_weights))
+        if self.base_weight is not None:
+            if self.actuator_weights is not None:
+                raise ValueError("give base_weight or actuator_weights, not both")
+            Set("base_weight", Positive("base_weight", self.base_weight,
+                                        "(relative to the arm's actuators)"))
+
+    @classmethod
+    def Of(cls, options: LawOptions | None = None, **changes: object) -> LawOptions:
+        """``options`` (default ``LawOptions()``) with the fields ``changes`` replaced: what a
+        function taking both ``law_options=`` and the options as keywords builds."""
+        if options is None:
+            return cls(**changes)
+        if not isinstance(options, LawOptions):
+            raise ValueError(f"law_options must be a LawOptions; got {type(options).__name__}")
+        return replace(options, **changes) if changes else options
+
+    @staticmethod
+    def Names() -> tuple[str, ...]:
+        """The options' names, in order."""
+        return tuple(f.name for f in fields(LawOptions))
+
+    def AsDict(self) -> dict:
+        """The options as plain data (the damping as a table), :meth:`FromDict`'s input."""
+        data = {name: getattr(self, name) for name in self.Names()}
+        data["damping"] = {"threshold": self.damping.threshold,
+                           "max_damping": self.damping.max_damping}
+        return data
+
+    @classmethod
+    def FromDict(cls, data: dict) -> LawOptions:
+        """The options from a table of some of their fields (the rest default)."""
+        if not isinstance(data, dict):
+            raise ValueError(f"LawOptions: a table of the law's options expected; got {data!r}")
+        return cls(**data)
 
 
 def DampingSquared(w: Scalar, threshold: Scalar, max_damping: Scalar) -> Scalar:
@@ -308,22 +432,14 @@ class TaskSpaceLaw:
         model: the ``MobileManipulatorModel`` (r, B, Ḃη, S).
         Kp, Kd: gains of eq. 10, each a scalar, a p-vector (diagonal) or a symmetric
             positive-definite p × p matrix.
-        null_space: ``"manipulability"`` (default), ``"damping"``, ``"none"`` or
-            ``"joint_limits"`` (see the module docstring).
-        null_space_damping: k_null >= 0 [1/s] (ignored for ``"none"``).
-        manipulability_gain: k_w >= 0, for ``"manipulability"``.
-        damping: a :class:`SingularityDamping` (default w_0 = 0.03, λ_max = 0.03).
-        position_limits: (lower, upper) of q, each n values (±inf where none), for
-            ``"joint_limits"`` (required there; e.g. ``robot.position_limits()``).
-        limit_gain: k_l >= 0 [1/s²], for ``"joint_limits"``.
-        limit_margin: β in (0, 0.5), the width of each band next to a limit as a fraction of
-            the joint's range, for ``"joint_limits"``.
-        log_manipulability_gain: k_m >= 0 [1/s²], for ``"joint_limits"``.
-        actuator_weights: None (the minimum-norm B⁺) or m positive weights W of the weighted
-            right inverse (see the module docstring), in the order of the law's actuator
-            velocities.
+        law_options: the :class:`LawOptions` (default ``LawOptions()``); ``options``, its
+            fields as keywords, replace some of them (``null_space="joint_limits"``,
+            ``position_limits=robot.position_limits()``, ...). ``position_limits`` are
+            required for ``"joint_limits"``; ``actuator_weights`` (or ``base_weight``) are in
+            the order of the law's actuator velocities.
 
     Attributes:
+        options: the :class:`LawOptions` it was made with (what rebuilds it).
         structure: the :class:`LawStructure`, what shapes the law's generated code.
         parameters: its numbers as one tuple of floats (names: :meth:`ParameterNames`), the
             generated code's run-time parameters.
@@ -332,47 +448,27 @@ class TaskSpaceLaw:
         ValueError: bad gains or options.
     """
 
-    def __init__(self, model: MobileManipulatorModel, Kp: npt.ArrayLike, Kd: npt.ArrayLike, *,
-                 null_space: str = DEFAULT_NULL_SPACE,
-                 null_space_damping: float = DEFAULT_NULL_SPACE_DAMPING,
-                 manipulability_gain: float = DEFAULT_MANIPULABILITY_GAIN,
-                 damping: SingularityDamping | None = None,
-                 position_limits: tuple[npt.ArrayLike, npt.ArrayLike] | None = None,
-                 limit_gain: float = DEFAULT_LIMIT_GAIN,
-                 limit_margin: float = DEFAULT_LIMIT_MARGIN,
-                 log_manipulability_gain: float = DEFAULT_LOG_MANIPULABILITY_GAIN,
-                 actuator_weights: Sequence[float] | None = None) -> None:
+    def __init__(self, model: MobileManipulatorModel, Kp: npt.ArrayLike, Kd: npt.ArrayLike,
+                 law_options: LawOptions | None = None, **options: object) -> None:
         if not isinstance(model, MobileManipulatorModel):
             raise ValueError(f"model must be a MobileManipulatorModel; got {type(model).__name__}")
-        if null_space not in NULL_SPACE_MODES:
-            raise ValueError(
-                f"null_space must be one of {list(NULL_SPACE_MODES)}; got {null_space!r}")
-        if damping is None:
-            damping = SingularityDamping()
-        if not isinstance(damping, SingularityDamping):
-            raise ValueError(f"damping must be a SingularityDamping; got {type(damping).__name__}")
+        options = LawOptions.Of(law_options, **options)
         p = model.num_task_coordinates()
         self.model = model
+        self.options = options
         self.Kp = ValidateGain("Kp", Kp, p)
         self.Kd = ValidateGain("Kd", Kd, p)
-        self.null_space = null_space
-        self.null_space_damping = 0.0 if null_space == "none" else NonNegative(
-            "null_space_damping k_null", null_space_damping, "1/s")
-        self.manipulability_gain = NonNegative("manipulability_gain k_w", manipulability_gain,
-                                               "1/s^2")
-        self.damping = damping
-        self.limit_gain = NonNegative("limit_gain k_l", limit_gain, "1/s^2")
-        self.log_manipulability_gain = NonNegative("log_manipulability_gain k_m",
-                                                   log_manipulability_gain, "1/s^2")
-        margin = NonNegative("limit_margin β", limit_margin, "of the joint's range")
-        if not 0.0 < margin < 0.5:
-            raise ValueError(f"limit_margin β must be in (0, 0.5) (a fraction of each joint's "
-                             f"range); got {limit_margin!r}")
-        self.limit_margin = margin
+        null_space = self.null_space = options.null_space
+        self.null_space_damping = 0.0 if null_space == "none" else options.null_space_damping
+        self.manipulability_gain = options.manipulability_gain
+        damping = self.damping = options.damping
+        self.limit_gain = options.limit_gain
+        self.log_manipulability_gain = options.log_manipulability_gain
+        self.limit_margin = margin = options.limit_margin
         self.position_limits = None
         bands = ()
         if null_space == "joint_limits":
-            self.position_limits = _PositionLimits(model, position_limits)
+            self.position_limits = _PositionLimits(model, options.position_limits)
             bands = _LimitBands(*self.position_limits, margin)
             if not bands:
                 raise ValueError(
@@ -381,17 +477,18 @@ class TaskSpaceLaw:
                     "robot's joints have no limits: use null_space='manipulability')")
         self.actuator_weights = None
         inverse_weights = None
-        if actuator_weights is not None:
-            m = model.num_actuators()
-            try:
-                weights = np.array(actuator_weights, dtype=float).reshape(-1)
-            except (TypeError, ValueError):
-                weights = np.array([])
+        m = model.num_actuators()
+        weights = options.actuator_weights
+        if options.base_weight is not None:
+            mb = model.base.num_actuators()
+            weights = (options.base_weight,) * mb + (1.0,) * (m - mb)
+        if weights is not None:
+            weights = np.array(weights, dtype=float)
             if weights.shape != (m,) or not np.all(np.isfinite(weights)) or np.any(
                     weights <= 0.0):
                 raise ValueError(
                     f"actuator_weights must be {m} positive finite numbers, one per actuator "
-                    f"{list(model.actuator_velocity_names())}; got {actuator_weights!r}")
+                    f"{list(model.actuator_velocity_names())}; got {options.actuator_weights!r}")
             if not np.all(weights == 1.0):
                 self.actuator_weights = tuple(weights.tolist())
                 inverse_weights = (1.0 / weights).tolist()
@@ -463,15 +560,6 @@ class TaskSpaceLaw:
         """The law's identity, hashable: its structure and its parameters (generated code is
         keyed by the structure alone: :attr:`code_structure`)."""
         return (self.structure, self.parameters)
-
-    def Options(self) -> dict:
-        """The keyword arguments that rebuild this law (for copies)."""
-        return dict(null_space=self.null_space, null_space_damping=self.null_space_damping,
-                    manipulability_gain=self.manipulability_gain, damping=self.damping,
-                    position_limits=self.position_limits, limit_gain=self.limit_gain,
-                    limit_margin=self.limit_margin,
-                    log_manipulability_gain=self.log_manipulability_gain,
-                    actuator_weights=self.actuator_weights)
 
     def PredictedTaskEigenvalues(self) -> np.ndarray:
         """The eigenvalues eq. 10 prescribes (see :func:`PredictedTaskEigenvalues`)."""

@@ -47,6 +47,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from dataclasses import replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -99,13 +100,13 @@ MAX_START_EFFORT_SHARE = 0.5
 def _OwnPaper(duration=None):
     from mm_drake.scenarios.paper_example import PAPER_EXAMPLE
 
-    return PAPER_EXAMPLE.AsScenario(duration)
+    return PAPER_EXAMPLE if duration is None else replace(PAPER_EXAMPLE, duration=duration)
 
 
 def _OwnTiago(duration=None):
     from mm_drake.scenarios.tiago_example import TIAGO_EXAMPLE
 
-    return TIAGO_EXAMPLE.AsScenario(duration)
+    return TIAGO_EXAMPLE if duration is None else replace(TIAGO_EXAMPLE, duration=duration)
 
 
 #: The presets with a scenario of their own: name -> (what it is, a function of the duration

@@ -59,210 +59,47 @@ the loggers record.
 
 from __future__ import annotations
 
-import math
-import os
-from collections.abc import Callable
-from dataclasses import dataclass, field, replace
-from pathlib import Path
-from typing import TYPE_CHECKING, Protocol
+from dataclasses import replace
 
 import numpy as np
 
-from mm_drake.robots import PioneerCyton5Dof
 from mm_drake.scenarios.scenario import Scenario
-from mm_drake.systems.closed_loop import BuildClosedLoop, ClosedLoop, Simulate, SimulationResult
-from mm_drake.systems.run_metrics import Summarize
-from mm_drake.trajectories import Circle
 
-if TYPE_CHECKING:
-    from mm_drake.robots.robot import Robot
-
-__all__ = [
-    "PAPER_EXAMPLE",
-    "PIONEER_3DX_TOP_SPEED",
-    "PaperExampleConfig",
-    "PaperExampleRun",
-    "BuildPaperExample",
-    "ExampleConfig",
-    "RunPaperExample",
-    "SimulateExample",
-]
+__all__ = ["PAPER_EXAMPLE", "PIONEER_3DX_TOP_SPEED", "PaperLemniscateScenario"]
 
 #: Published top speed of the Pioneer 3-DX [m/s].
 PIONEER_3DX_TOP_SPEED = 1.2
 
-
-@dataclass(frozen=True)
-class PaperExampleConfig:
-    """The Figure 2 scenario's numbers (see the module docstring for the reasons)."""
-
-    center: tuple = (0.0, 0.0)  # m
-    radius: float = 1.0  # m
-    period: float = 20.0  # s
-    duration: float = 20.0  # s
-    q0: tuple = (0.90, -0.40, 1.45, 0.25, -0.25)  # (m, m, rad, rad, rad)
-    eta0: tuple = (0.0, 0.0, 0.0, 0.0)  # (m/s, rad/s, rad/s, rad/s)
-    natural_frequency: float = 2.0  # ω_n, rad/s
-    null_space: str = "manipulability"
-    null_space_damping: float = 2.0  # k_null, 1/s
-    manipulability_gain: float = 20.0  # k_w
-    integrator: str = "runge_kutta3"
-    accuracy: float = 1e-6
-    log_period: float = 0.01  # s
-    desired_input: str = "stacked"  # one [r_d; ṙ_d; r̈_d] port (module docstring)
-
-    @property
-    def Kp(self) -> np.ndarray:
-        """K_p = ω_n² I (3 × 3)."""
-        return self.natural_frequency**2 * np.eye(3)
-
-    @property
-    def Kd(self) -> np.ndarray:
-        """K_d = 2 ω_n I (critically damped)."""
-        return 2.0 * self.natural_frequency * np.eye(3)
-
-    def MakeTrajectory(self, duration: float | None = None) -> Circle:
-        """The desired circle, defined on [0, duration] (default: the config's duration)."""
-        return Circle(self.center, self.radius, self.period, heading="tangent",
-                      duration=self.duration if duration is None else duration)
-
-    def AsScenario(self, duration: float | None = None) -> Scenario:
-        """The same run as a plain-data :class:`~mm_drake.scenarios.scenario.Scenario` (for
-        worker processes and campaigns)."""
-        return Scenario(
-            robot="pioneer", trajectory={"kind": "circle", "center": tuple(self.center),
-                                         "radius": self.radius, "period": self.period,
-                                         "heading": "tangent"},
-            natural_frequency=self.natural_frequency, damping_ratio=1.0,
-            null_space=self.null_space, null_space_damping=self.null_space_damping,
-            manipulability_gain=self.manipulability_gain, q0=tuple(self.q0),
-            eta0=tuple(self.eta0), integrator=self.integrator, accuracy=self.accuracy,
-            duration=self.duration if duration is None else duration,
-            log_period=self.log_period, desired_input=self.desired_input)
-
-    def AsLemniscateScenario(self, duration: float | None = None) -> Scenario:
-        """The Figure 2 run's robot, gains and options on a figure-eight (the lemniscate of
-        Gerono, ``mm_drake.trajectories.Lemniscate``) of half-width ``radius`` about
-        ``center``, one lap in two periods, the yaw along the tangent: the robot starts at rest
-        with its arm at (0.25, −0.25) rad, its heading the path's at t = 0, and the end
-        effector 0.1 m behind and 0.05 m to the right of the path's start, (+0.1, −0.05) m in
-        W (``mm-drake simulate --trajectory lemniscate``)."""
-        from mm_drake.trajectories import Lemniscate
-
-        duration = self.duration if duration is None else duration
-        options = {"center": tuple(self.center), "a": self.radius,
-                   "period": 2.0 * self.period, "heading": "tangent"}
-        r0 = Lemniscate(**options, duration=duration).value(0.0)[:, 0]
-        q0 = np.array([0.0, 0.0, r0[2], 0.25, -0.25])
-        q0[:2] += r0[:2] - PioneerCyton5Dof().model.CalcPosture(q0)[:2] + (0.1, -0.05)
-        return replace(self.AsScenario(duration), trajectory={"kind": "lemniscate", **options},
-                       q0=tuple(q0.tolist()))
+#: The Figure 2 scenario (the module docstring gives every number's reason): the one
+#: description of the run that ``mm-drake demo``, the figures, the tests and the benchmarks use
+#: (``PAPER_EXAMPLE.Run()``, ``PAPER_EXAMPLE.Build()``, ``mm_drake.scenarios.RunExample``).
+PAPER_EXAMPLE = Scenario(
+    robot="pioneer",
+    trajectory={"kind": "circle", "center": (0.0, 0.0), "radius": 1.0, "period": 20.0,
+                "heading": "tangent"},
+    natural_frequency=2.0, damping_ratio=1.0,
+    null_space="manipulability", null_space_damping=2.0, manipulability_gain=20.0,
+    q0=(0.90, -0.40, 1.45, 0.25, -0.25), eta0=(0.0, 0.0, 0.0, 0.0),
+    integrator="runge_kutta3", accuracy=1e-6, duration=20.0, log_period=0.01,
+    desired_input="stacked")
 
 
-#: The scenario as used for the figures and the benchmark.
-PAPER_EXAMPLE = PaperExampleConfig()
+def PaperLemniscateScenario(duration: float | None = None) -> Scenario:
+    """The Figure 2 run's robot, gains and options on a figure-eight (the lemniscate of
+    Gerono, ``mm_drake.trajectories.Lemniscate``) of half-width the circle's radius about its
+    centre, one lap in two of its periods, the yaw along the tangent: the robot starts at rest
+    with its arm at (0.25, −0.25) rad, its heading the path's at t = 0, and the end effector
+    0.1 m behind and 0.05 m to the right of the path's start, (+0.1, −0.05) m in W
+    (``mm-drake simulate --trajectory lemniscate``); ``duration`` default the example's."""
+    from mm_drake.robots import PioneerCyton5Dof
+    from mm_drake.trajectories import Lemniscate
 
-
-def BuildPaperExample(config: PaperExampleConfig = PAPER_EXAMPLE, duration: float | None = None,
-                      robot: Robot | None = None, **kwargs) -> ClosedLoop:
-    """The scenario's closed loop (``BuildClosedLoop``; ``kwargs`` go to it, e.g.
-    ``controller_dynamics`` or ``log_period``) on the paper's robot (or ``robot``, another
-    ``PioneerCyton5Dof``, e.g. with the modified DH table)."""
-    robot = PioneerCyton5Dof() if robot is None else robot
-    options = dict(null_space=config.null_space, null_space_damping=config.null_space_damping,
-                   manipulability_gain=config.manipulability_gain,
-                   log_period=config.log_period, desired_input=config.desired_input)
-    options.update(kwargs)
-    return BuildClosedLoop(robot, config.MakeTrajectory(duration), config.Kp, config.Kd,
-                           **options)
-
-
-@dataclass
-class PaperExampleRun:
-    """What :func:`RunPaperExample` produced."""
-
-    config: PaperExampleConfig
-    closed_loop: ClosedLoop
-    result: SimulationResult
-    files: list = field(default_factory=list)
-    summary: dict = field(default_factory=dict)
-
-
-class ExampleConfig(Protocol):
-    """What :func:`SimulateExample` reads of an example's config (``PaperExampleConfig``,
-    ``TiagoExampleConfig``)."""
-
-    duration: float  # s
-    q0: tuple
-    eta0: tuple
-    integrator: str
-    accuracy: float
-
-
-def SimulateExample(config: ExampleConfig, build: Callable[[float], ClosedLoop],
-                    out_dir: str | os.PathLike[str], name: str,
-                    duration: float | None = None, *, integrator: str | None = None,
-                    accuracy: float | None = None,
-                    progress: Callable[[float, float], object] | None = None,
-                    figures: bool = True, save_data: bool = True,
-                    ) -> tuple[Path, ClosedLoop, SimulationResult, list[Path]]:
-    """What :func:`RunPaperExample` and ``RunTiagoExample`` share: creates ``out_dir``,
-    simulates the closed loop ``build(span)`` (its trajectory defined on [0, span],
-    span = max(duration, config.duration)) for ``duration`` from the config's q0, η0 with its
-    integrator and accuracy (or ``integrator``, ``accuracy``), and writes ``<name>.npz`` and
-    ``<name>.csv`` (``save_data``) and the paper's figures (``figures``,
-    ``mm_drake.analysis.plots.WritePaperFigures``) into it.
-
-    Returns:
-        (the output folder, the closed loop, the result, the files written).
-
-    Raises:
-        ValueError: ``duration`` not finite and > 0 s.
-    """
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    duration = config.duration if duration is None else float(duration)
-    if not (math.isfinite(duration) and duration > 0.0):
-        raise ValueError(f"duration must be finite and > 0 s; got {duration!r}")
-    closed_loop = build(max(duration, config.duration))
-    result = Simulate(closed_loop, duration, q0=config.q0, eta0=config.eta0,
-                      integrator=integrator or config.integrator,
-                      accuracy=accuracy or config.accuracy, progress=progress)
-    files = []
-    if save_data:
-        files.append(result.SaveNpz(out / f"{name}.npz"))
-        files.append(result.SaveCsv(out / f"{name}.csv"))
-    if figures:
-        from mm_drake.analysis.plots import WritePaperFigures
-
-        files += WritePaperFigures(result, out, damping_threshold=(
-            closed_loop.controller.singularity_damping.threshold))
-    return out, closed_loop, result, files
-
-
-def RunPaperExample(out_dir: str | os.PathLike[str], duration: float | None = None, *,
-                    config: PaperExampleConfig = PAPER_EXAMPLE, integrator: str | None = None,
-                    accuracy: float | None = None,
-                    progress: Callable[[float, float], object] | None = None,
-                    figures: bool = True, save_data: bool = True) -> PaperExampleRun:
-    """Simulates the Figure 2 scenario and writes its figures (PNG and SVG) and logs.
-
-    Args:
-        out_dir: the output folder (created).
-        duration: simulated time [s] (default the config's 20 s; shorter for quick runs).
-        config: the scenario.
-        integrator, accuracy: override the config's.
-        progress: ``callback(t, duration)`` after every step.
-        figures: write the figures (``mm_drake.analysis.plots.WritePaperFigures``).
-        save_data: write ``paper_example.npz`` and ``paper_example.csv``.
-
-    Returns:
-        A :class:`PaperExampleRun` with the result, the written files and a summary.
-    """
-    _, closed_loop, result, files = SimulateExample(
-        config, lambda span: BuildPaperExample(config, duration=span), out_dir, "paper_example",
-        duration, integrator=integrator, accuracy=accuracy, progress=progress, figures=figures,
-        save_data=save_data)
-    return PaperExampleRun(config=config, closed_loop=closed_loop, result=result, files=files,
-                           summary=Summarize(result, closed_loop.model,
-                                             closed_loop.robot))
+    circle = PAPER_EXAMPLE.trajectory
+    duration = PAPER_EXAMPLE.duration if duration is None else duration
+    options = {"center": circle["center"], "a": circle["radius"],
+               "period": 2.0 * circle["period"], "heading": "tangent"}
+    r0 = Lemniscate(**options, duration=duration).value(0.0)[:, 0]
+    q0 = np.array([0.0, 0.0, r0[2], 0.25, -0.25])
+    q0[:2] += r0[:2] - PioneerCyton5Dof().model.CalcPosture(q0)[:2] + (0.1, -0.05)
+    return replace(PAPER_EXAMPLE, trajectory={"kind": "lemniscate", **options},
+                   q0=tuple(q0.tolist()), duration=duration)

@@ -83,6 +83,7 @@ from mm_drake.control.task_space import (
     DEFAULT_MANIPULABILITY_GAIN,
     DEFAULT_NULL_SPACE,
     DEFAULT_NULL_SPACE_DAMPING,
+    LawOptions,
 )
 from mm_drake.files import (
     NONE_TEXT,
@@ -143,10 +144,11 @@ _RELATIVE_POSE_KEYS = {"pose_point_to_point": ("X0", "X1"),
 #: The kinds a trajectory may be ``relative`` for.
 RELATIVE_KINDS = (*_RELATIVE_KEYS, *_RELATIVE_POSE_KEYS)
 
-#: Options a scenario's ``controller_options`` may hold (``TaskSpaceController``'s other
-#: keywords are the scenario's own fields).
-CONTROLLER_OPTIONS = ("limit_gain", "limit_margin", "log_manipulability_gain",
-                      "position_limits", "damping", "actuator_weights", "base_weight")
+#: The law's options that are a scenario's own fields.
+_LAW_FIELDS = ("null_space", "null_space_damping", "manipulability_gain")
+#: Options a scenario's ``controller_options`` may hold: the law's other options
+#: (``mm_drake.control.task_space.LawOptions``).
+CONTROLLER_OPTIONS = tuple(name for name in LawOptions.Names() if name not in _LAW_FIELDS)
 
 #: ω_n [rad/s] of the gains when neither Kp/Kd nor natural_frequency is given: the paper
 #: example's (K_p = 4, K_d = 4, critically damped).
@@ -285,6 +287,10 @@ class Scenario:
                 f"Scenario: controller_options must be a dict with keys from "
                 f"{list(CONTROLLER_OPTIONS)} (the other controller settings are the scenario's "
                 f"own fields); got {self.controller_options!r}")
+        try:
+            self.LawOptions()
+        except ValueError as error:
+            raise ValueError(f"Scenario: {error}") from None
         if self.natural_frequency is not None:
             Positive("natural_frequency", self.natural_frequency, "rad/s", owner="Scenario")
             if self.Kp is not None or self.Kd is not None:
@@ -318,6 +324,13 @@ class Scenario:
     def AsDict(self) -> dict:
         """The fields as plain data."""
         return asdict(self)
+
+    def LawOptions(self) -> LawOptions:
+        """The control law's options (``mm_drake.control.task_space.LawOptions``): the
+        scenario's ``null_space``, ``null_space_damping``, ``manipulability_gain`` and its
+        ``controller_options``."""
+        return LawOptions(**{name: getattr(self, name) for name in _LAW_FIELDS},
+                          **_Thawed(self.controller_options))
 
     def QpOptions(self) -> QpOptions:
         """The QP's options (``mm_drake.control.qp.QpOptions``) the ``qp`` field describes, with
@@ -360,6 +373,25 @@ class Scenario:
         from mm_drake.robots import MakeRobot
 
         return MakeRobot(self.robot, **self.robot_options)
+
+    def _CheckRobot(self, robot: Robot) -> None:
+        """Refuses a robot made already whose task is not the one the scenario's robot has
+        (its ``robot_options``' task, or the preset's default): the run would track the
+        scenario's trajectory as another task."""
+        import inspect
+
+        from mm_drake.robots import PRESETS
+
+        task = self.robot_options.get("task")
+        if task is None and self.robot in PRESETS:
+            parameter = inspect.signature(PRESETS[self.robot]).parameters.get("task")
+            task = None if parameter is None else parameter.default
+        name = getattr(getattr(getattr(robot, "model", None), "task", None), "name", None)
+        if isinstance(task, str) and name is not None and name != task:
+            raise ValueError(
+                f"Scenario: the robot given has the task {name!r}; the scenario's robot "
+                f"{self.robot!r} has the task {task!r} (make it with scenario.MakeRobot(), or "
+                f"give robot_options={{'task': {name!r}}})")
 
     def MakeTrajectory(self, model: MobileManipulatorModel | None = None) -> DesiredTrajectory:
         """The desired trajectory (a ``mm_drake.trajectories`` object); ``model`` (the robot's
@@ -450,7 +482,10 @@ class Scenario:
         while it runs: ``mm_drake.teleop``)."""
         from mm_drake.systems.closed_loop import BuildClosedLoop
 
-        robot = robot or self.MakeRobot()
+        if robot is None:
+            robot = self.MakeRobot()
+        else:
+            self._CheckRobot(robot)
         controller_dynamics = (None if self.controller_mass_scale == 1.0 else
                                robot.MakeDynamics(mass_scale=self.controller_mass_scale))
         Kp, Kd = self.Gains()
@@ -463,10 +498,8 @@ class Scenario:
             trajectory = self.MakeTrajectory(robot.model)
         return BuildClosedLoop(
             robot, trajectory, Kp, Kd,
-            controller_dynamics=controller_dynamics, null_space=self.null_space,
-            null_space_damping=self.null_space_damping,
-            manipulability_gain=self.manipulability_gain, log_period=self.log_period,
-            desired_input=self.desired_input, **sampled, **self.controller_options)
+            controller_dynamics=controller_dynamics, law_options=self.LawOptions(),
+            log_period=self.log_period, desired_input=self.desired_input, **sampled)
 
     def Run(self, robot: Robot | None = None, **simulate_options: object) -> SimulationResult:
         """Builds and simulates the scenario; returns the ``SimulationResult``

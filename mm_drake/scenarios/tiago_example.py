@@ -51,182 +51,29 @@ stiff; the logged error follows eq. 10's analytic solution to ~2e-8 at this sett
 from __future__ import annotations
 
 import math
-import os
-from collections.abc import Callable
-from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
 
-import numpy as np
-
-from mm_drake.scenarios.paper_example import SimulateExample
 from mm_drake.scenarios.scenario import Scenario
-from mm_drake.systems.closed_loop import BuildClosedLoop, ClosedLoop, SimulationResult
-from mm_drake.systems.run_metrics import Summarize
-from mm_drake.trajectories import PoseCircle
 
-if TYPE_CHECKING:
-    from mm_drake.robots.from_urdf import UrdfRobot
-
-__all__ = [
-    "TIAGO_EXAMPLE",
-    "TIAGO_TOP_SPEED",
-    "TiagoExampleConfig",
-    "TiagoExampleRun",
-    "BuildTiagoExample",
-    "RunTiagoExample",
-]
+__all__ = ["TIAGO_EXAMPLE", "TIAGO_TOP_SPEED"]
 
 #: TIAGo's published top speed [m/s].
 TIAGO_TOP_SPEED = 1.0
 
-
-@dataclass(frozen=True)
-class TiagoExampleConfig:
-    """The TIAGo scenario's numbers (see the module docstring for the reasons)."""
-
-    center: tuple = (0.70, 1.32, 0.93)  # m
-    radius: float = 1.0  # m
-    period: float = 20.0  # s
-    #: R_0, the tool's orientation in the heading frame (rows): tool z along the travel
-    #: direction, tool x toward the centre, tool y up.
-    tool_orientation: tuple = ((0.0, 0.0, 1.0), (1.0, 0.0, 0.0), (0.0, 1.0, 0.0))
-    tilt: float = 0.3  # rad
-    tilt_cycles: float = 2.0  # nods per lap
-    vertical_amplitude: float = 0.1  # m
-    vertical_cycles: float = 1.0  # per lap
-    phase: float = -0.5 * math.pi  # rad: start at the circle's bottom, moving along +x
-    duration: float = 20.0  # s
-    q0: tuple = (0.0, 0.0, 0.0, 0.20, 1.5, 0.0, -1.5, 1.5, 0.0, 0.0, 0.0)  # (m, m, rad, m, rad..)
-    eta0: tuple = (0.0,) * 10
-    natural_frequency: float = 2.0  # ω_n, rad/s
-    null_space: str = "joint_limits"
-    null_space_damping: float = 2.0  # k_null, 1/s
-    limit_gain: float = 100.0  # k_l, 1/s²
-    limit_margin: float = 0.1  # β, of each joint's range
-    log_manipulability_gain: float = 2.0  # k_m, 1/s²
-    integrator: str = "runge_kutta3"
-    accuracy: float = 1e-6
-    log_period: float = 0.01  # s
-    desired_input: str = "stacked"
-
-    @property
-    def Kp(self) -> np.ndarray:
-        """K_p = ω_n² I (6 × 6)."""
-        return self.natural_frequency**2 * np.eye(6)
-
-    @property
-    def Kd(self) -> np.ndarray:
-        """K_d = 2 ω_n I (critically damped)."""
-        return 2.0 * self.natural_frequency * np.eye(6)
-
-    def TrajectoryOptions(self, duration: float | None = None) -> dict:
-        """The PoseCircle's keyword arguments (plain data)."""
-        return dict(center=tuple(self.center), radius=self.radius, period=self.period,
-                    orientation=tuple(tuple(row) for row in self.tool_orientation),
-                    heading="tangent", tilt=self.tilt, tilt_cycles=self.tilt_cycles,
-                    vertical_amplitude=self.vertical_amplitude,
-                    vertical_cycles=self.vertical_cycles, phase=self.phase,
-                    duration=self.duration if duration is None else duration)
-
-    def MakeTrajectory(self, duration: float | None = None) -> PoseCircle:
-        """The desired pose, defined on [0, duration] (default: the config's duration)."""
-        return PoseCircle(**self.TrajectoryOptions(duration))
-
-    def ControllerOptions(self) -> dict:
-        """The null-space options of the joint-limit mode."""
-        return dict(limit_gain=self.limit_gain, limit_margin=self.limit_margin,
-                    log_manipulability_gain=self.log_manipulability_gain)
-
-    def AsScenario(self, duration: float | None = None) -> Scenario:
-        """The same run as a plain-data :class:`~mm_drake.scenarios.scenario.Scenario`."""
-        options = self.TrajectoryOptions(duration)
-        options.pop("duration")
-        return Scenario(
-            robot="tiago", trajectory={"kind": "pose_circle", **options},
-            Kp=self.natural_frequency**2, Kd=2.0 * self.natural_frequency,
-            null_space=self.null_space, null_space_damping=self.null_space_damping,
-            q0=tuple(self.q0), eta0=tuple(self.eta0), integrator=self.integrator,
-            accuracy=self.accuracy, duration=self.duration if duration is None else duration,
-            log_period=self.log_period, desired_input=self.desired_input,
-            controller_options=self.ControllerOptions())
-
-
-#: The scenario as used for the figures and the command line (``mm-drake simulate --robot
-#: tiago``).
-TIAGO_EXAMPLE = TiagoExampleConfig()
-
-
-def BuildTiagoExample(config: TiagoExampleConfig = TIAGO_EXAMPLE, duration: float | None = None,
-                      robot: UrdfRobot | None = None, **kwargs: object) -> ClosedLoop:
-    """The scenario's closed loop (``BuildClosedLoop``; ``kwargs`` go to it, e.g.
-    ``controller_dynamics``, ``log_period`` or the gains ``Kp``, ``Kd``) on TIAGo (or
-    ``robot``, a TIAGo made already, with the task ``"pose_so3"``)."""
-    from mm_drake.robots import Tiago
-
-    robot = Tiago() if robot is None else robot
-    if robot.model.task.name != "pose_so3" or robot.model.num_actuators() != 10:
-        raise ValueError(f"the TIAGo scenario needs TIAGo with the task 'pose_so3'; got "
-                         f"{robot!r}")
-    Kp, Kd = kwargs.pop("Kp", config.Kp), kwargs.pop("Kd", config.Kd)
-    options = dict(null_space=config.null_space, null_space_damping=config.null_space_damping,
-                   log_period=config.log_period, desired_input=config.desired_input,
-                   **config.ControllerOptions())
-    options.update(kwargs)
-    return BuildClosedLoop(robot, config.MakeTrajectory(duration), Kp, Kd, **options)
-
-
-@dataclass
-class TiagoExampleRun:
-    """What :func:`RunTiagoExample` produced."""
-
-    config: TiagoExampleConfig
-    closed_loop: ClosedLoop
-    result: SimulationResult
-    files: list = field(default_factory=list)
-    summary: dict = field(default_factory=dict)
-
-
-def RunTiagoExample(out_dir: str | os.PathLike[str], duration: float | None = None, *,
-                    config: TiagoExampleConfig = TIAGO_EXAMPLE,
-                    robot: UrdfRobot | None = None, integrator: str | None = None,
-                    accuracy: float | None = None,
-                    progress: Callable[[float, float], object] | None = None,
-                    figures: bool = True, save_data: bool = True,
-                    animation: bool = False) -> TiagoExampleRun:
-    """Simulates the TIAGo scenario and writes its figures (PNG and SVG), logs and, with
-    ``animation=True``, a Meshcat animation with TIAGo's meshes (``tiago_example.html``).
-
-    Args:
-        out_dir: the output folder (created).
-        duration: simulated time [s] (default the config's 20 s; shorter for quick runs).
-        config: the scenario.
-        robot: a TIAGo made already (default ``Tiago()``).
-        integrator, accuracy: override the config's.
-        progress: ``callback(t, duration)`` after every step.
-        figures: write the figures (``WritePaperFigures`` and ``PlotJointLimits``).
-        save_data: write ``tiago_example.npz`` and ``tiago_example.csv``.
-        animation: write ``tiago_example.html``.
-
-    Returns:
-        A :class:`TiagoExampleRun`; its summary is ``mm_drake.systems.run_metrics.Summarize``'s,
-        the joint-limit margin included (``joint_limit_margin``, ``joint_limit_joint``).
-    """
-    out, closed_loop, result, files = SimulateExample(
-        config, lambda span: BuildTiagoExample(config, duration=span, robot=robot), out_dir,
-        "tiago_example", duration, integrator=integrator, accuracy=accuracy, progress=progress,
-        figures=figures, save_data=save_data)
-    if figures:
-        from mm_drake.analysis.plots import PlotJointLimits
-
-        files += PlotJointLimits(result, closed_loop.robot.position_limits(), out,
-                                 margin=config.limit_margin)
-    if animation:
-        from mm_drake.analysis.visualization import SaveAnimationHtml
-
-        files.append(SaveAnimationHtml(out / "tiago_example.html", result.times, result.q,
-                                       robot=closed_loop.robot,
-                                       r_desired_path=result.r_d[:, :3],
-                                       r_actual_path=result.r[:, :3]))
-    summary = Summarize(result, closed_loop.model, closed_loop.robot)
-    return TiagoExampleRun(config=config, closed_loop=closed_loop, result=result, files=files,
-                           summary=summary)
+#: The TIAGo scenario (the module docstring gives every number's reason): what ``mm-drake
+#: simulate --robot tiago`` runs (``TIAGO_EXAMPLE.Run()``, ``TIAGO_EXAMPLE.Build()``,
+#: ``mm_drake.scenarios.RunExample``). The tool's orientation R_0 in the heading frame (rows):
+#: tool z along the travel direction, tool x toward the centre, tool y up; the circle starts at
+#: its bottom, moving along +x (phase −π/2).
+TIAGO_EXAMPLE = Scenario(
+    robot="tiago",
+    trajectory={"kind": "pose_circle", "center": (0.70, 1.32, 0.93), "radius": 1.0,
+                "period": 20.0, "orientation": ((0.0, 0.0, 1.0), (1.0, 0.0, 0.0), (0.0, 1.0, 0.0)),
+                "heading": "tangent", "tilt": 0.3, "tilt_cycles": 2.0,
+                "vertical_amplitude": 0.1, "vertical_cycles": 1.0, "phase": -0.5 * math.pi},
+    natural_frequency=2.0, damping_ratio=1.0,
+    null_space="joint_limits", null_space_damping=2.0,
+    controller_options={"limit_gain": 100.0, "limit_margin": 0.1,
+                        "log_manipulability_gain": 2.0},
+    q0=(0.0, 0.0, 0.0, 0.20, 1.5, 0.0, -1.5, 1.5, 0.0, 0.0, 0.0), eta0=(0.0,) * 10,
+    integrator="runge_kutta3", accuracy=1e-6, duration=20.0, log_period=0.01,
+    desired_input="stacked")

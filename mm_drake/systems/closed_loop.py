@@ -35,7 +35,7 @@ from pydrake.systems.framework import DiagramBuilder, EventStatus
 from pydrake.systems.primitives import LogVectorOutput
 
 from mm_drake.control.qp import DEFAULT_CONTROL_PERIOD, QpOptions
-from mm_drake.control.task_space import DEFAULT_NULL_SPACE
+from mm_drake.control.task_space import LawOptions
 from mm_drake.dynamics.reduced import ReducedDynamics
 from mm_drake.kinematics.units import SignalUnits
 from mm_drake.robots.limits import (
@@ -248,7 +248,7 @@ def _GenerateSignals(law, controller_dynamics, plant_dynamics, limits=None):
 def BuildClosedLoop(robot: Robot, trajectory: Trajectory, Kp: npt.ArrayLike, Kd: npt.ArrayLike, *,
                     plant_dynamics: ReducedDynamics | None = None,
                     controller_dynamics: ReducedDynamics | None = None,
-                    null_space: str = DEFAULT_NULL_SPACE,
+                    law_options: LawOptions | None = None,
                     log_period: float | None = DEFAULT_LOG_PERIOD, desired_input: str = "separate",
                     controller: str = "analytic", control_period: float | None = None,
                     qp: QpOptions | None = None, scene: object = None,
@@ -265,9 +265,10 @@ def BuildClosedLoop(robot: Robot, trajectory: Trajectory, Kp: npt.ArrayLike, Kd:
         controller_dynamics: the controller's own ``ReducedDynamics`` (default: the plant's, a
             perfect model). Pass ``robot.MakeDynamics(mass_scale=1.2)`` for a model-error
             study.
-        null_space: the controller's null-space term (``"manipulability"``, the default,
-            ``"damping"``, ``"none"`` or ``"joint_limits"``, which keeps the joints inside the
-            robot's limits; see ``mm_drake.control.task_space``).
+        law_options: the law's ``mm_drake.control.task_space.LawOptions`` (default
+            ``LawOptions()``: the null-space term ``"manipulability"``; ``"joint_limits"``
+            keeps the joints inside the robot's limits); its fields given as keywords
+            (``null_space="damping"``) replace some of them.
         log_period: the loggers' period [s] > 0, or None for no loggers at all (then
             :func:`Simulate` reports the final sample only: the closed loop's dynamics alone, as
             ``benchmarks/bench_closed_loop.py`` measures them; even loggers that never sample
@@ -286,10 +287,9 @@ def BuildClosedLoop(robot: Robot, trajectory: Trajectory, Kp: npt.ArrayLike, Kd:
             ``controller="qp"``).
         scene: a ``mm_drake.scene.Scene`` whose obstacles the QP keeps its distance from
             (only with ``controller="qp"``).
-        controller_options: passed on to the controller (``null_space_damping``,
-            ``manipulability_gain``, ``damping``, and for ``"joint_limits"`` ``limit_gain``,
-            ``limit_margin``, ``log_manipulability_gain``, ``position_limits``;
-            ``actuator_limits``; for the QP also ``distance_query``, ``normal_loads``).
+        controller_options: passed on to the controller: the fields of ``LawOptions``
+            (``null_space``, ``null_space_damping``, ``limit_gain``, ...), ``actuator_limits``;
+            for the QP also ``distance_query``, ``normal_loads``.
 
     Loggers (``loggers`` dict keys): ``state`` ([q; η], the plant's) and ``desired``
     ([r_d; ṙ_d; r̈_d], the source's), and for a sampled controller ``record`` (its record at
@@ -333,20 +333,20 @@ def BuildClosedLoop(robot: Robot, trajectory: Trajectory, Kp: npt.ArrayLike, Kd:
     plant = builder.AddNamedSystem("plant", MobileManipulatorPlant(robot, plant_dynamics))
     if sampled is None:
         system = TaskSpaceController(robot, Kp, Kd, dynamics=controller_dynamics,
-                                     null_space=null_space, desired_input=desired_input,
+                                     law_options=law_options, desired_input=desired_input,
                                      **controller_options)
     elif sampled == "qp":
         from mm_drake.systems.sampled import QpTaskSpaceController
 
         options = qp if qp is not None else QpOptions(period=period)
         system = QpTaskSpaceController(robot, Kp, Kd, options=options,
-                                       dynamics=controller_dynamics, null_space=null_space,
+                                       dynamics=controller_dynamics, law_options=law_options,
                                        scene=scene, **controller_options)
     else:
         from mm_drake.systems.sampled import SampledTaskSpaceController
 
         system = SampledTaskSpaceController(robot, Kp, Kd, dynamics=controller_dynamics,
-                                            period=period, null_space=null_space,
+                                            period=period, law_options=law_options,
                                             **controller_options)
     controller_system = builder.AddNamedSystem("controller", system)
     source = builder.AddNamedSystem("desired_posture", DesiredPostureSource(trajectory))
@@ -382,7 +382,7 @@ def BuildClosedLoop(robot: Robot, trajectory: Trajectory, Kp: npt.ArrayLike, Kd:
 #: The controllers ``BuildClosedLoop`` builds.
 CONTROLLERS = ("analytic", "qp")
 #: BuildClosedLoop's own keywords (for the message about a misspelt one).
-_OWN_KEYWORDS = ("plant_dynamics", "controller_dynamics", "null_space", "log_period",
+_OWN_KEYWORDS = ("plant_dynamics", "controller_dynamics", "law_options", "log_period",
                  "desired_input", "controller", "control_period", "qp", "scene")
 
 
@@ -392,10 +392,9 @@ def CheckControllerOptions(owner: str, options: dict, sampled: str | None,
     ``"sampled"`` or ``"qp"``) does not take, naming the close valid ones (a misspelt
     ``null_spcae=`` or ``log_perod=``) and ``owner``'s ``own`` keywords among the valid,
     before anything is built (``UnknownArgumentError``)."""
-    from mm_drake.systems.controller import LAW_OPTIONS
     from mm_drake.validation import CheckKeywords
 
-    valid = (set(LAW_OPTIONS) - {"null_space"}) | {"actuator_limits"}
+    valid = set(LawOptions.Names()) | {"actuator_limits"}
     if sampled == "qp":
         valid |= {"distance_query", "normal_loads"}
     CheckKeywords(owner, options, sorted(valid | set(own)))

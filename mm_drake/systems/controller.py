@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -33,12 +34,7 @@ from mm_drake.control.control_model import (
 )
 from mm_drake.control.limits import ClampToVelocityLimits, ScaleToEffortLimits
 from mm_drake.control.task_space import (
-    DEFAULT_LIMIT_GAIN,
-    DEFAULT_LIMIT_MARGIN,
-    DEFAULT_LOG_MANIPULABILITY_GAIN,
-    DEFAULT_MANIPULABILITY_GAIN,
-    DEFAULT_NULL_SPACE,
-    DEFAULT_NULL_SPACE_DAMPING,
+    LawOptions,
     SingularityDamping,
     SingularTaskJacobianError,
     TaskSpaceLaw,
@@ -51,10 +47,10 @@ from mm_drake.dynamics.reduced import (
     SingularInputMatrixError,
 )
 from mm_drake.kinematics.model import MobileManipulatorModel
-from mm_drake.kinematics.scalar import AUTODIFF, FLOAT, TRACE, Select, Value
+from mm_drake.kinematics.scalar import AUTODIFF, FLOAT, SYMBOLIC, TRACE, Select, Value
 from mm_drake.robots.robot import Robot
-from mm_drake.systems.workspace import DeclareWorkspace
-from mm_drake.validation import Positive
+from mm_drake.systems.vectors import VectorsOf
+from mm_drake.systems.workspace import DeclareCached, DeclareWorkspace
 
 if TYPE_CHECKING:
     import numpy.typing as npt
@@ -69,7 +65,6 @@ __all__ = [
     "CONTROL_ERRORS",
     "CheckActuatorLimits",
     "ControlModel",
-    "LAW_OPTIONS",
     "LawAcceleration",
     "MakeTaskSpaceLaw",
     "DESIRED_INPUTS",
@@ -117,54 +112,28 @@ def TaskSpaceControl(law: TaskSpaceLaw, dynamics: ReducedDynamics,
     return tau, e, ed, w, lam2, a, scale
 
 
-#: The keyword options of the task-space law (``MakeTaskSpaceLaw``), with their defaults.
-LAW_OPTIONS = {
-    "null_space": DEFAULT_NULL_SPACE,
-    "null_space_damping": DEFAULT_NULL_SPACE_DAMPING,
-    "manipulability_gain": DEFAULT_MANIPULABILITY_GAIN,
-    "damping": None,
-    "position_limits": None,
-    "limit_gain": DEFAULT_LIMIT_GAIN,
-    "limit_margin": DEFAULT_LIMIT_MARGIN,
-    "log_manipulability_gain": DEFAULT_LOG_MANIPULABILITY_GAIN,
-    "actuator_weights": None,
-    "base_weight": None,
-}
-
-
 def MakeTaskSpaceLaw(robot: Robot, Kp: npt.ArrayLike, Kd: npt.ArrayLike,
-                     **options) -> TaskSpaceLaw:
+                     law_options: LawOptions | None = None, **options: object) -> TaskSpaceLaw:
     """The law of eqs. 10-11 a controller of ``robot`` runs (on :func:`ControlModel` of its
-    model), with the options of :data:`LAW_OPTIONS`; ``position_limits`` defaults, for
-    ``null_space="joint_limits"``, to the robot's joint limits (``robot.position_limits()``,
-    the URDF's) without the base's planar pose x, y, φ; ``base_weight`` k sets the
-    ``actuator_weights`` to k for the base's actuators and 1 for the others (base motion k
-    times dearer than arm motion; ``mm_drake.control.task_space``).
+    model), with ``law_options`` (a :class:`~mm_drake.control.task_space.LawOptions`, default
+    the defaults) and ``options``, its fields as keywords, replacing some of them;
+    ``position_limits`` defaults, for ``null_space="joint_limits"``, to the robot's joint limits
+    (``robot.position_limits()``, the URDF's) without the base's planar pose x, y, φ;
+    ``base_weight`` k weighs the base's actuators k and the others 1 (base motion k times
+    dearer than arm motion; ``mm_drake.control.task_space``).
 
     Raises:
         ValueError: an unknown option (the message lists the valid ones), bad gains or options.
     """
-    unknown = sorted(set(options) - set(LAW_OPTIONS))
-    if unknown:
-        raise ValueError(f"unknown control-law option(s) {unknown}; the options are "
-                         f"{sorted(LAW_OPTIONS)}")
-    options = {**LAW_OPTIONS, **options}
+    options = LawOptions.Of(law_options, **options)
     model = robot.model
-    base_weight = options.pop("base_weight")
-    if base_weight is not None:
-        if options["actuator_weights"] is not None:
-            raise ValueError("give base_weight or actuator_weights, not both")
-        weight = Positive("base_weight", base_weight, "(relative to the arm's actuators)")
-        law_model = ControlModel(model)
-        mb = law_model.base.num_actuators()
-        options["actuator_weights"] = [weight] * mb + [1.0] * (law_model.num_actuators() - mb)
-    if options["null_space"] == "joint_limits" and options["position_limits"] is None:
+    if options.null_space == "joint_limits" and options.position_limits is None:
         # The joints' limits: the base's planar pose (x, y, φ) on the floor is no joint.
         lower, upper = robot.position_limits()
         pose = list(model.base.pose_indices())
         lower[pose], upper[pose] = -np.inf, np.inf
-        options["position_limits"] = (lower, upper)
-    return TaskSpaceLaw(ControlModel(model), Kp, Kd, **options)
+        options = replace(options, position_limits=(lower, upper))
+    return TaskSpaceLaw(ControlModel(model), Kp, Kd, options)
 
 
 def CheckActuatorLimits(robot: Robot, actuator_limits: ActuatorLimits | bool | None
@@ -197,8 +166,13 @@ def TaskSpaceControlFunction(law: TaskSpaceLaw, dynamics: ReducedDynamics,
     and ``limits``: ``f(workspace, q, eta, r_d, rdot_d, rddot_d) -> (τ, r̃, r̃̇, w, λ², a, s)``,
     its bound vector ``law_params`` the law's ``parameters``: the code is generated (and
     compiled) once per model and law structure and serves every gain set
-    (``mm_drake.codegen.Generated``)."""
+    (``mm_drake.codegen.Generated``). For dynamics of another scalar type (AutoDiffXd): the
+    same interface on :func:`TaskSpaceControl` itself."""
     model = law.model
+    if dynamics.scalar_type is not float:
+        kind = AUTODIFF if dynamics.scalar_type is AutoDiffXd else SYMBOLIC
+        return lambda ws, q, eta, r_d, rdot_d, rddot_d: TaskSpaceControl(
+            law, dynamics, ws, q, eta, r_d, rdot_d, rddot_d, kind, limits)
     n, m, p = model.num_positions(), model.num_actuators(), model.num_task_coordinates()
 
     def Implementation(tape, ws, q, eta, r_d, rdot_d, rddot_d, traced_law):
@@ -213,10 +187,13 @@ def TaskSpaceControlFunction(law: TaskSpaceLaw, dynamics: ReducedDynamics,
             "from systems.controller.TaskSpaceControl (law_params: TaskSpaceLaw.parameters)")
 
 
-def TaskErrorsFunction(law: TaskSpaceLaw) -> Callable[..., tuple]:
-    """The float function (r̃, r̃̇, w) = f(q, eta, r_d, rdot_d), generated from
-    ``TaskSpaceLaw.Errors`` (the diagnostic outputs: no dynamics, no Drake call)."""
+def TaskErrorsFunction(law: TaskSpaceLaw, kind: ScalarKind = FLOAT) -> Callable[..., tuple]:
+    """``(r̃, r̃̇, w) = f(q, eta, r_d, rdot_d)`` on scalars of ``kind`` (the diagnostic outputs:
+    no dynamics, no Drake call): for floats generated from :func:`LawErrors`, for the other
+    kinds :func:`LawErrors` itself."""
     model = law.model
+    if kind is not FLOAT:
+        return lambda q, eta, r_d, rdot_d: LawErrors(law, q, eta, r_d, rdot_d, kind)[:3]
     n, m, p = model.num_positions(), model.num_actuators(), model.num_task_coordinates()
 
     def Implementation(tape, q, eta, r_d, rdot_d, traced_law):
@@ -280,15 +257,12 @@ def TaskSpaceController_(T):
             dynamics: the controller's own ``ReducedDynamics`` of the robot (M, m and the input
                 matrix E; default ``robot.MakeDynamics()``); it may differ from the plant's
                 (model-error studies: ``robot.MakeDynamics(mass_scale=1.2)``).
-            null_space, null_space_damping, manipulability_gain, damping: the null-space term
-                and the singularity damping (see ``mm_drake.control.task_space``).
-            actuator_weights, base_weight: the weighted right inverse that splits the task
-                between base and arm (``mm_drake.control.task_space``; default the
-                minimum-norm B⁺).
-            position_limits, limit_gain, limit_margin, log_manipulability_gain: for
-                ``null_space="joint_limits"`` (``position_limits`` default: the robot's joint
-                limits, ``robot.position_limits()`` (the URDF's) without the base's planar
-                pose x, y, φ).
+            law_options: the law's :class:`~mm_drake.control.task_space.LawOptions` (the
+                null-space term, the singularity damping, the joint-limit bands, the weighted
+                right inverse; default ``LawOptions()``); ``options``, its fields as
+                keywords (``null_space="joint_limits"``, ...), replace some of them
+                (:func:`MakeTaskSpaceLaw`: ``position_limits`` default to the robot's joint
+                limits without the base's planar pose x, y, φ).
             desired_input: ``"separate"`` (default: ports r_d, rdot_d, rddot_d) or
                 ``"stacked"`` (one port ``desired``).
             actuator_limits: None (default: τ as eq. 9 gives it), True (the robot's limits,
@@ -302,21 +276,13 @@ def TaskSpaceController_(T):
         """
 
         def _construct(self, robot: Robot, Kp: npt.ArrayLike, Kd: npt.ArrayLike, *,
+                       law_options: LawOptions | None = None,
                        dynamics: ReducedDynamics | None = None,
-                       null_space: str = DEFAULT_NULL_SPACE,
-                       null_space_damping: float = DEFAULT_NULL_SPACE_DAMPING,
-                       manipulability_gain: float = DEFAULT_MANIPULABILITY_GAIN,
-                       damping: SingularityDamping | None = None,
-                       position_limits: tuple[npt.ArrayLike, npt.ArrayLike] | None = None,
-                       limit_gain: float = DEFAULT_LIMIT_GAIN,
-                       limit_margin: float = DEFAULT_LIMIT_MARGIN,
-                       log_manipulability_gain: float = DEFAULT_LOG_MANIPULABILITY_GAIN,
-                       actuator_weights: Sequence[float] | None = None,
-                       base_weight: float | None = None,
                        desired_input: str = "separate",
                        actuator_limits: ActuatorLimits | bool | None = None,
                        converter: SystemScalarConverter | None = None,
-                       _float_dynamics: ReducedDynamics | None = None) -> None:
+                       _float_dynamics: ReducedDynamics | None = None,
+                       **options: object) -> None:
             LeafSystem_[T].__init__(self, converter)
             if not isinstance(robot, Robot):
                 raise ValueError(
@@ -338,23 +304,17 @@ def TaskSpaceController_(T):
             self._model = model
             self._float_dynamics = _float_dynamics
             self._dynamics = _float_dynamics if T is float else _float_dynamics.ToAutoDiffXd()
-            self._law = MakeTaskSpaceLaw(robot, Kp, Kd, null_space=null_space,
-                                         null_space_damping=null_space_damping,
-                                         manipulability_gain=manipulability_gain,
-                                         damping=damping, position_limits=position_limits,
-                                         limit_gain=limit_gain, limit_margin=limit_margin,
-                                         log_manipulability_gain=log_manipulability_gain,
-                                         actuator_weights=actuator_weights,
-                                         base_weight=base_weight)
+            self._law = MakeTaskSpaceLaw(robot, Kp, Kd, law_options, **options)
             self._desired_input = desired_input
             self._limits = CheckActuatorLimits(robot, actuator_limits)
             n, m = model.num_positions(), model.num_actuators()
             p = model.num_task_coordinates()
             self._n, self._m, self._p = n, m, p
             self._kind = FLOAT if T is float else AUTODIFF
-            if T is float:
-                self._control_fn = TaskSpaceControlFunction(self._law, self._dynamics, self._limits)
-                self._errors_fn = TaskErrorsFunction(self._law)
+            # One function per output for every scalar type, and how its vectors cross.
+            self._vectors = VectorsOf(T)
+            self._control_fn = TaskSpaceControlFunction(self._law, self._dynamics, self._limits)
+            self._errors_fn = TaskErrorsFunction(self._law, self._kind)
 
             self._state_port = self.DeclareVectorInputPort("plant_state", n + m)
             if desired_input == "separate":
@@ -368,10 +328,10 @@ def TaskSpaceController_(T):
             inputs = {self.input_port_ticket(self.get_input_port(i).get_index())
                       for i in range(self.num_input_ports())}
             # The outputs depend on the inputs only (not on time): Drake recomputes them only
-            # when an input changes.
-            self.DeclareVectorOutputPort(
-                "tau", m, self._CalcTauFloat if T is float else self._CalcTau,
-                prerequisites_of_calc=inputs)
+            # when an input changes. One evaluation of the law feeds τ and the limit scale.
+            self._control = DeclareCached(self, "control law (tau, r~, r~dot, w, lambda^2, a, s)",
+                                          self._CalcControlEntry, inputs)
+            self.DeclareVectorOutputPort("tau", m, self._CalcTau, prerequisites_of_calc=inputs)
             for index, (name, size) in enumerate((("posture_error", p),
                                                   ("posture_error_rate", p),
                                                   ("manipulability", 1))):
@@ -384,7 +344,7 @@ def TaskSpaceController_(T):
         def _construct_copy(self, other: TaskSpaceController_,
                             converter: SystemScalarConverter | None = None) -> None:
             Impl._construct(self, other._robot, other._law.Kp, other._law.Kd,
-                            **other._law.Options(), desired_input=other._desired_input,
+                            law_options=other._law.options, desired_input=other._desired_input,
                             actuator_limits=other._limits, converter=converter,
                             _float_dynamics=other._float_dynamics)
 
@@ -436,13 +396,12 @@ def TaskSpaceController_(T):
             return self._law.PredictedTaskEigenvalues()
 
         def ControlFunction(self) -> Callable[..., tuple]:
-            """The float function the "tau" output runs, generated from
-            :func:`TaskSpaceControl`: ``f(workspace, q, eta, r_d, rdot_d, rddot_d) -> (τ, r̃,
-            r̃̇, w, λ², a, s)`` on sequences of floats (not checked; ``workspace`` from
-            ``controller.dynamics.CreateWorkspace()``); the law's gains are its bound vector
-            ``law_params`` (``mm_drake.codegen.Rebind``), not constants of its code."""
-            if T is not float:
-                raise ValueError("the generated control function is for the float controller")
+            """The function the "tau" output runs: ``f(workspace, q, eta, r_d, rdot_d,
+            rddot_d) -> (τ, r̃, r̃̇, w, λ², a, s)`` on sequences of this system's scalars (not
+            checked; ``workspace`` from ``controller.dynamics.CreateWorkspace()``). For floats
+            it is generated from :func:`TaskSpaceControl`, the law's gains its bound vector
+            ``law_params`` (``mm_drake.codegen.Rebind``), not constants of its code; for
+            AutoDiffXd it is :func:`TaskSpaceControl` itself."""
             return self._control_fn
 
         def CalcControl(self, q: npt.ArrayLike, eta: npt.ArrayLike, r_d: npt.ArrayLike,
@@ -452,9 +411,7 @@ def TaskSpaceController_(T):
             ``posture_error`` (p), ``posture_error_rate`` (p), ``manipulability`` and
             ``damping`` (λ²). For floats it runs the generated function."""
             ws = self._dynamics.multibody_dynamics.DefaultWorkspace()
-            args = [list(v) for v in (q, eta, r_d, rdot_d, rddot_d)]
-            if T is float:
-                args = [[float(x) for x in v] for v in args]
+            args = [self._vectors.Array(list(v)).tolist() for v in (q, eta, r_d, rdot_d, rddot_d)]
             tau, e, ed, w, lam2, a, scale = self._Evaluate(ws, *args)
             return {"tau": list(tau), "a": list(a), "posture_error": list(e),
                     "posture_error_rate": list(ed), "manipulability": w, "damping": lam2,
@@ -463,14 +420,8 @@ def TaskSpaceController_(T):
         # ---- inputs ----------------------------------------------------------------------
         def _Read(self, port, context):
             """The port's value as a list of scalars; ValueError on NaN/inf."""
-            value = port.Eval(context)
-            if T is float:
-                values = value.tolist()
-                check = sum(values)
-            else:
-                values = list(value)
-                check = sum(v.value() for v in values)
-            if not math.isfinite(check):
+            values = self._vectors.Values(port.EvalBasicVector(context))
+            if not self._vectors.Finite(values):
                 self._RaiseNonFinite(port, context, values)
             return values
 
@@ -494,95 +445,53 @@ def TaskSpaceController_(T):
                 f"at t = {t!r} s: entries {bad} of {raw}{hint}"
             )
 
-        def _ReadDesired(self, context):
+        def _ReadInputs(self, context):
+            """(q, η, r_d, ṙ_d, r̈_d) as lists of scalars, each port checked finite."""
+            x = self._Read(self._state_port, context)
+            n, p = self._n, self._p
             if self._desired_port is None:
-                return (self._Read(self._rd_port, context), self._Read(self._rdotd_port, context),
-                        self._Read(self._rddotd_port, context))
-            d = self._Read(self._desired_port, context)
-            p = self._p
-            return d[:p], d[p:2 * p], d[2 * p:]
+                r_d = self._Read(self._rd_port, context)
+                rdot_d = self._Read(self._rdotd_port, context)
+                rddot_d = self._Read(self._rddotd_port, context)
+            else:
+                d = self._Read(self._desired_port, context)
+                r_d, rdot_d, rddot_d = d[:p], d[p:2 * p], d[2 * p:]
+            return x[:n], x[n:], r_d, rdot_d, rddot_d
 
         # ---- eqs. 9-11 ---------------------------------------------------------------------
         def _Evaluate(self, ws, q, eta, r_d, rdot_d, rddot_d):
             try:
-                if T is float:
-                    return self._control_fn(ws, q, eta, r_d, rdot_d, rddot_d)
-                return TaskSpaceControl(self._law, self._dynamics, ws, q, eta, r_d, rdot_d,
-                                        rddot_d, self._kind, self._limits)
+                return self._control_fn(ws, q, eta, r_d, rdot_d, rddot_d)
             except (SingularTaskJacobianError, SingularInputMatrixError,
                     NotPositiveDefiniteError) as err:
                 raise type(err)(f"TaskSpaceController at q = {[Value(x) for x in q]}: "
                                 f"{err}") from None
 
-        def _CalcTauFloat(self, context, output):
-            """The float "tau" output, the simulation's hot path: the port reads, one sum that
-            finds any NaN or inf (the checked path then names it), the generated control."""
-            # The ports' vectors read through views (EvalBasicVector(...).value()): Eval copies
-            # each into a new array first, which costs more with drake >= 1.58.
-            ws = self._workspace.Eval(context)
-            x = self._state_port.EvalBasicVector(context).value().tolist()
-            n, p = self._n, self._p
-            if self._desired_port is None:
-                r_d = self._rd_port.EvalBasicVector(context).value().tolist()
-                rdot_d = self._rdotd_port.EvalBasicVector(context).value().tolist()
-                rddot_d = self._rddotd_port.EvalBasicVector(context).value().tolist()
-                check = sum(x) + sum(r_d) + sum(rdot_d) + sum(rddot_d)
-            else:
-                d = self._desired_port.EvalBasicVector(context).value().tolist()
-                r_d, rdot_d, rddot_d = d[:p], d[p:2 * p], d[2 * p:]
-                check = sum(x) + sum(d)
-            if not math.isfinite(check):
-                return self._CalcTau(context, output)  # raises, naming the port
-            try:
-                tau = self._control_fn(ws, x[:n], x[n:], r_d, rdot_d, rddot_d)[0]
-            except (SingularTaskJacobianError, SingularInputMatrixError,
-                    NotPositiveDefiniteError):
-                return self._CalcTau(context, output)  # raises, naming q
-            if not math.isfinite(sum(tau)):
-                return self._CalcTau(context, output)
-            output.SetFromVector(np.array(tau))  # an array: drake >= 1.58 converts tuples slowly
+        def _CalcControlEntry(self, context, value):
+            """The cache entry: the law's whole evaluation at the inputs, once."""
+            inputs = self._ReadInputs(context)
+            result = self._Evaluate(self._workspace.Eval(context), *inputs)
+            if not self._vectors.Finite(result[0]):
+                q, eta, r_d = inputs[:3]
+                raise ValueError(
+                    f"TaskSpaceController: non-finite tau = {[Value(v) for v in result[0]]} at "
+                    f"t = {Value(context.get_time())!r} s, q = {[Value(v) for v in q]}, eta = "
+                    f"{[Value(v) for v in eta]}, r_d = {[Value(v) for v in r_d]}; check the "
+                    "controller's dynamics (M, m)")
+            value.set_value(result)
 
         def _CalcTau(self, context, output):
-            ws = self._workspace.Eval(context)
-            x = self._Read(self._state_port, context)
-            r_d, rdot_d, rddot_d = self._ReadDesired(context)
-            n = self._n
-            tau = self._Evaluate(ws, x[:n], x[n:], r_d, rdot_d, rddot_d)[0]
-            if T is float:
-                if not math.isfinite(sum(tau)):
-                    raise ValueError(
-                        f"TaskSpaceController: non-finite tau = {list(tau)} at t = "
-                        f"{context.get_time()!r} s, q = {x[:n]}, eta = {x[n:]}, r_d = {r_d}; "
-                        "check the controller's dynamics (M, m)")
-                output.SetFromVector(tau)
-            else:
-                output.SetFromVector(np.array(tau, dtype=object))
+            output.SetFromVector(self._vectors.Array(self._control.Eval(context)[0]))
 
         def _CalcLimitScale(self, context, output):
-            ws = self._workspace.Eval(context)
-            x = self._Read(self._state_port, context)
-            r_d, rdot_d, rddot_d = self._ReadDesired(context)
-            n = self._n
-            scale = self._Evaluate(ws, x[:n], x[n:], r_d, rdot_d, rddot_d)[6]
-            if T is not float and not isinstance(scale, AutoDiffXd):
-                scale = AutoDiffXd(float(scale))
-            output.SetFromVector(np.array([scale], dtype=float if T is float else object))
+            output.SetFromVector(self._vectors.Array([self._control.Eval(context)[6]]))
 
         def _MakeErrorOutput(self, index):
             """r̃ (0), r̃̇ (1) or w (2), from the law's errors alone (no dynamics)."""
             def Calc(context, output):
-                x = self._Read(self._state_port, context)
-                r_d, rdot_d, _ = self._ReadDesired(context)
-                n = self._n
-                if T is float:
-                    values = self._errors_fn(x[:n], x[n:], r_d, rdot_d)[index]
-                    output.SetFromVector((values,) if index == 2 else values)
-                    return
-                values = LawErrors(self._law, x[:n], x[n:], r_d, rdot_d, self._kind)[index]
-                values = [values] if index == 2 else values
-                output.SetFromVector(np.array([v if isinstance(v, AutoDiffXd) else
-                                               AutoDiffXd(float(v)) for v in values],
-                                              dtype=object))
+                q, eta, r_d, rdot_d, _ = self._ReadInputs(context)
+                values = self._errors_fn(q, eta, r_d, rdot_d)[index]
+                output.SetFromVector(self._vectors.Array([values] if index == 2 else values))
 
             return Calc
 
