@@ -328,10 +328,17 @@ def TaskSpaceController_(T):
             inputs = {self.input_port_ticket(self.get_input_port(i).get_index())
                       for i in range(self.num_input_ports())}
             # The outputs depend on the inputs only (not on time): Drake recomputes them only
-            # when an input changes. One evaluation of the law feeds τ and the limit scale.
-            self._control = DeclareCached(self, "control law (tau, r~, r~dot, w, lambda^2, a, s)",
-                                          self._CalcControlEntry, inputs)
-            self.DeclareVectorOutputPort("tau", m, self._CalcTau, prerequisites_of_calc=inputs)
+            # when an input changes. One evaluation of the law feeds every output that needs
+            # it: τ alone (its port's value is that evaluation's cache), or, with the actuator
+            # limits, τ and the limit scale (a cache entry both read).
+            if self._limits is None:
+                self._control = None
+                tau_calc = self._CalcTau
+            else:
+                self._control = DeclareCached(self, "control law (tau, r~, r~dot, w, lambda^2, "
+                                              "a, s)", self._CalcControlEntry, inputs)
+                tau_calc = self._CalcTauFromEntry
+            self.DeclareVectorOutputPort("tau", m, tau_calc, prerequisites_of_calc=inputs)
             for index, (name, size) in enumerate((("posture_error", p),
                                                   ("posture_error_rate", p),
                                                   ("manipulability", 1))):
@@ -446,17 +453,20 @@ def TaskSpaceController_(T):
             )
 
         def _ReadInputs(self, context):
-            """(q, η, r_d, ṙ_d, r̈_d) as lists of scalars, each port checked finite."""
-            x = self._Read(self._state_port, context)
-            n, p = self._n, self._p
+            """(q, η, r_d, ṙ_d, r̈_d) as lists of scalars, checked finite (once for all the
+            inputs, then, if that fails, port by port to name the one)."""
+            vectors, n, p = self._vectors, self._n, self._p
+            x = vectors.Values(self._state_port.EvalBasicVector(context))
             if self._desired_port is None:
-                r_d = self._Read(self._rd_port, context)
-                rdot_d = self._Read(self._rdotd_port, context)
-                rddot_d = self._Read(self._rddotd_port, context)
+                ports = (self._state_port, self._rd_port, self._rdotd_port, self._rddotd_port)
+                d = [v for port in ports[1:] for v in vectors.Values(port.EvalBasicVector(context))]
             else:
-                d = self._Read(self._desired_port, context)
-                r_d, rdot_d, rddot_d = d[:p], d[p:2 * p], d[2 * p:]
-            return x[:n], x[n:], r_d, rdot_d, rddot_d
+                ports = (self._state_port, self._desired_port)
+                d = vectors.Values(self._desired_port.EvalBasicVector(context))
+            if not vectors.Finite(x + d):
+                for port in ports:
+                    self._Read(port, context)
+            return x[:n], x[n:], d[:p], d[p:2 * p], d[2 * p:]
 
         # ---- eqs. 9-11 ---------------------------------------------------------------------
         def _Evaluate(self, ws, q, eta, r_d, rdot_d, rddot_d):
@@ -467,8 +477,9 @@ def TaskSpaceController_(T):
                 raise type(err)(f"TaskSpaceController at q = {[Value(x) for x in q]}: "
                                 f"{err}") from None
 
-        def _CalcControlEntry(self, context, value):
-            """The cache entry: the law's whole evaluation at the inputs, once."""
+        def _Control(self, context):
+            """The law's whole evaluation (τ, r̃, r̃̇, w, λ², a, s) at the inputs; a non-finite
+            τ raises."""
             inputs = self._ReadInputs(context)
             result = self._Evaluate(self._workspace.Eval(context), *inputs)
             if not self._vectors.Finite(result[0]):
@@ -478,9 +489,15 @@ def TaskSpaceController_(T):
                     f"t = {Value(context.get_time())!r} s, q = {[Value(v) for v in q]}, eta = "
                     f"{[Value(v) for v in eta]}, r_d = {[Value(v) for v in r_d]}; check the "
                     "controller's dynamics (M, m)")
-            value.set_value(result)
+            return result
+
+        def _CalcControlEntry(self, context, value):
+            value.set_value(self._Control(context))
 
         def _CalcTau(self, context, output):
+            output.SetFromVector(self._vectors.Array(self._Control(context)[0]))
+
+        def _CalcTauFromEntry(self, context, output):
             output.SetFromVector(self._vectors.Array(self._control.Eval(context)[0]))
 
         def _CalcLimitScale(self, context, output):

@@ -4,12 +4,13 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
 from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 from pydrake.trajectories import Trajectory
 
+from mm_drake.kinematics.scalar import Value
+from mm_drake.systems.vectors import VectorsOf
 from mm_drake.trajectories import DesiredTrajectory, EvalDesired
 
 if TYPE_CHECKING:
@@ -63,6 +64,7 @@ def DesiredPostureSource_(T):
                                  "are needed")
             self._trajectory = trajectory
             self._stacked_fast = isinstance(trajectory, DesiredTrajectory)
+            self._vectors = VectorsOf(T)
             if T is float and hasattr(trajectory, "StackedRowsFunction"):
                 trajectory.StackedRowsFunction()  # generated now, with the other systems' code
             p = trajectory.rows()
@@ -84,50 +86,34 @@ def DesiredPostureSource_(T):
         def trajectory(self) -> Trajectory:
             return self._trajectory
 
-        def _Eval(self, context, name):
-            t = context.get_time()
-            if T is not float:
-                t = t.value()
+        def _Stacked(self, context, name):
+            """[r_d; ṙ_d; r̈_d] at the context's time, as one list of floats: the closed form
+            in one evaluation for a ``DesiredTrajectory``, else ``EvalDesired``'s three
+            parts; outside the trajectory's span a ValueError naming the port and the time."""
+            t = Value(context.get_time())
             try:
-                return EvalDesired(self._trajectory, t)
-            except ValueError as err:
-                raise ValueError(
-                    f"DesiredPostureSource, output port '{name}' at t = {t!r} s: {err}") from err
+                if self._stacked_fast:
+                    return self._trajectory.EvalStacked(t)
+                return [float(v) for part in EvalDesired(self._trajectory, t) for v in part]
+            except ValueError:
+                try:  # EvalDesired's words for what is wrong
+                    EvalDesired(self._trajectory, t)
+                except ValueError as described:
+                    err = described
+                raise ValueError(f"DesiredPostureSource, output port '{name}' at t = {t!r} s: "
+                                 f"{err}") from err
 
         def _MakeCalc(self, index):
+            """The output ``index``: r_d (0), ṙ_d (1), r̈_d (2) or all three stacked (3); one
+            code path for every scalar type (the rates are of time, not of the state: constants
+            for AutoDiffXd)."""
             p = self._p
             name = ("r_d", "rdot_d", "rddot_d", "desired")[index]
-            if T is float:
-                if index < 3:
-                    def Calc(context, output):
-                        output.SetFromVector(self._Eval(context, name)[index])
-                elif self._stacked_fast:
-                    trajectory = self._trajectory
-
-                    def Calc(context, output):
-                        # The closed form as one list (the hot path), handed to Drake as
-                        # one array (drake >= 1.58 converts a list ~3x slower).
-                        try:
-                            rows = trajectory.EvalStacked(context.get_time())
-                            output.SetFromVector(np.array(rows))
-                        except ValueError:
-                            self._Eval(context, name)  # raises, naming the port
-                            raise
-                else:
-                    def Calc(context, output):
-                        # Three slice writes into the output: cheaper than a concatenation.
-                        r_d, rdot_d, rddot_d = self._Eval(context, name)
-                        value = output.get_mutable_value()
-                        value[:p] = r_d
-                        value[p:2 * p] = rdot_d
-                        value[2 * p:] = rddot_d
-                return Calc
+            part = slice(0, 3 * p) if index == 3 else slice(index * p, (index + 1) * p)
+            vectors = self._vectors
 
             def Calc(context, output):
-                values = self._Eval(context, name)
-                values = np.concatenate(values) if index == 3 else values[index]
-                output.SetFromVector(np.array([AutoDiffXd(float(v)) for v in values],
-                                              dtype=object))
+                output.SetFromVector(vectors.Array(self._Stacked(context, name)[part]))
 
             return Calc
 

@@ -242,11 +242,14 @@ def MobileManipulatorPlant_(T):
         # ---- dynamics (eq. 8) ----------------------------------------------------------
         def DoCalcTimeDerivatives(self, context: Context_[T],
                                   derivatives: ContinuousState_[T]) -> None:
-            n = self._n
+            n, vectors = self._n, self._vectors
             ws = self._workspace.Eval(context)
-            x, tau = self._ReadState(context), self._ReadTau(context)
-            derivatives.SetFromVector(self._vectors.Array(
-                self._derivatives_fn(ws, x[:n], x[n:], tau)))
+            x = vectors.Values(context.get_continuous_state_vector())
+            tau = vectors.Values(self._tau_port.EvalBasicVector(context))
+            if not vectors.Finite(x + tau):  # one check of both (the hot path); then by name
+                self._CheckFinite(context, x, "state x = [q; eta]", RuntimeError)
+                self._CheckFinite(context, tau, "input tau", ValueError)
+            derivatives.SetFromVector(vectors.Array(self._derivatives_fn(ws, x[:n], x[n:], tau)))
 
         # ---- outputs -------------------------------------------------------------------
         def _CalcQ(self, context, output):
