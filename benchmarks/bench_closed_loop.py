@@ -407,8 +407,8 @@ _CATEGORIES = (
     ("Python callbacks' own code (plant.py, controller.py, desired.py, multibody.py)",
      lambda f, fn: any(name in f for name in ("plant.py", "controller.py", "desired.py",
                                               "multibody.py"))),
-    ("desired trajectory (trajectories.py, so3.py)",
-     lambda f, fn: "trajectories.py" in f or "so3.py" in f),
+    ("desired trajectory (trajectories/, so3.py)",
+     lambda f, fn: os.path.basename(os.path.dirname(f)) == "trajectories" or "so3.py" in f),
 )
 
 
