@@ -20,6 +20,7 @@ import pytest
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
 from mm_drake.analysis import verification as V
+from mm_drake.codegen import GenerationCounts
 from mm_drake.control.task_space import SingularityDamping, TaskSpaceLaw
 from mm_drake.kinematics import so3
 from mm_drake.kinematics.scalar import AUTODIFF, FLOAT, Dual, DualOf, Tangent, Value
@@ -385,6 +386,54 @@ def test_pose_rows_are_generated_from_the_generic_implementation(name):
         assert list(generated((float(t),))) == rows
         assert trajectory.EvalStacked(float(t)) == rows
         assert trajectory.EvalDerivative(float(t), 2)[:, 0].tolist() == rows[12:]
+
+
+# Pairs of one structure (class, heading, which numbers are 0, 1 or -1) and other numbers.
+_SAME_STRUCTURE = {
+    "circle": (
+        lambda: PoseCircle([0.2, -0.1, 0.8], 0.7, 20.0, orientation=RollPitchYaw(0.3, -0.5, 0.7),
+                           tilt=0.4, tilt_cycles=2, vertical_amplitude=0.1, vertical_cycles=3,
+                           phase=0.3, t0=0.25),
+        lambda: PoseCircle([-1.3, 2.4, 1.1], 1.6, 9.0, orientation=RollPitchYaw(-0.4, 0.2, 2.1),
+                           tilt=-0.15, tilt_cycles=3.5, vertical_amplitude=0.04,
+                           vertical_cycles=1.5, phase=-2.0, t0=0.5)),
+    "point_to_point": (
+        lambda: PosePointToPoint(RigidTransform(RollPitchYaw(0.1, 0.2, 0.3), [0.3, 0.2, 0.9]),
+                                 ([1.4, 2.2, 0.5], RollPitchYaw(-0.7, 0.5, 2.0)), 4.0, t0=0.2),
+        lambda: PosePointToPoint(RigidTransform(RollPitchYaw(-0.6, 0.4, 1.3), [-0.8, 0.4, 1.2]),
+                                 ([0.6, -1.7, 0.7], RollPitchYaw(0.2, -0.3, -0.9)), 2.5, t0=0.5)),
+}
+
+
+@pytest.mark.parametrize("name", sorted(_SAME_STRUCTURE))
+def test_pose_rows_of_other_numbers_share_one_generated_function(name):
+    """Two pose trajectories of one structure and other numbers (radius, period, tilt, centre,
+    orientation, ...): the second traces and compiles nothing (its numbers are the bound vector
+    of the function generated for the first, mm_drake.codegen.Generated) and runs the same code,
+    and each one's rows equal its generic StackedRows bit for bit (compiled and Python)."""
+    first, second = (make() for make in _SAME_STRUCTURE[name])
+    assert first.code_structure == second.code_structure
+    assert first.parameters != second.parameters
+    generated = first.StackedRowsFunction()
+    before = GenerationCounts()
+    other = second.StackedRowsFunction()
+    assert GenerationCounts() == before  # nothing traced, compiled or loaded
+    assert other.code_key == generated.code_key
+    assert getattr(other, "python", other).__code__ is getattr(generated, "python",
+                                                               generated).__code__
+    assert type(other) is type(generated)  # compiled: the same C module
+    for trajectory, fn in ((first, generated), (second, other)):
+        for t in np.linspace(0.5, 2.5, 9):
+            rows = trajectory.StackedRows(float(t), FLOAT)
+            assert list(fn((float(t),))) == rows
+            assert list(getattr(fn, "python", fn)((float(t),))) == rows
+            assert trajectory.EvalStacked(float(t)) == rows
+    # Another structure (a constant heading) is another function.
+    if name == "circle":
+        constant = PoseCircle([0.2, -0.1, 0.8], 0.7, 20.0, heading="constant", tilt=0.4,
+                              tilt_cycles=2, phase=0.3, t0=0.25)
+        assert constant.code_structure != first.code_structure
+        assert constant.StackedRowsFunction().code_key != generated.code_key
 
 
 def test_pose_circle_rotation_is_drakes_product():

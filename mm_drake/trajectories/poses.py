@@ -6,12 +6,14 @@ their one implementation, :meth:`PoseTrajectory.StackedRows`), :class:`PoseCircl
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 from typing import TYPE_CHECKING
 
 import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
+from pydrake.trajectories import Trajectory
 
-from mm_drake.codegen import Cached, Trace
+from mm_drake.codegen import Cached, Generated
 from mm_drake.kinematics.scalar import FLOAT, TRACE
 from mm_drake.kinematics.so3 import ExpSO3, LogSO3
 from mm_drake.trajectories.base import DesiredTrajectory, EndTime, FormatNumber, TrajectoryVector
@@ -19,7 +21,7 @@ from mm_drake.trajectories.moves import MinimumJerkDerivative, MinimumJerkProfil
 from mm_drake.validation import Positive, RealNumber
 
 if TYPE_CHECKING:
-    from collections.abc import Callable, Sequence
+    from collections.abc import Callable, Hashable, Iterator, Sequence
 
     import numpy.typing as npt
 
@@ -32,6 +34,9 @@ _HALF_PI = 0.5 * math.pi
 _ROTATION_TOLERANCE = 1e-6
 # PosePointToPoint refuses rotations within this of a half turn [rad].
 _HALF_TURN_MARGIN = 1e-6
+# The memo of the generated rows of the pose trajectories that declare their numbers: one
+# function per class and structure, shared by all of them (their numbers are its bound vector).
+_GENERATED_ROWS = SimpleNamespace()
 
 
 def RotationArgument(owner: str, name: str, value: object) -> np.ndarray:
@@ -98,17 +103,18 @@ def _Mat9(M):
 
 def _TimesConstant(A, B):
     """A B for 3 × 3 matrices as row-major lists of 9: A of scalars of any kind, B of floats (a
-    constant); B's entries 0.0 and 1.0 cost no product (the orientation R_0 of a tool is often a
-    permutation)."""
+    constant) or, traced, of floats and parameters; B's float entries 0.0 and 1.0 cost no
+    product (the orientation R_0 of a tool is often a permutation)."""
     out = []
     for i in range(3):
         for j in range(3):
             total = None
             for k in range(3):
                 b = B[3 * k + j]
-                if b == 0.0:
+                constant = isinstance(b, float)
+                if constant and b == 0.0:
                     continue
-                term = A[3 * i + k] if b == 1.0 else A[3 * i + k] * b
+                term = A[3 * i + k] if constant and b == 1.0 else A[3 * i + k] * b
                 total = term if total is None else total + term
             out.append(0.0 if total is None else total)
     return out
@@ -134,9 +140,23 @@ class PoseTrajectory(DesiredTrajectory):
     ``_HigherInside(t, n)``: ``(p^(n), ω^(n−1))`` stacked, n >= 3, floats.
 
     The rows of orders 0-2 at a float time come from ONE function generated from
-    :meth:`StackedRows` (``mm_drake.codegen``: the trajectory's constants folded, straight-line
-    code), the desired-pose source's hot path; :meth:`StackedRowsFunction` returns it.
+    :meth:`StackedRows` (``mm_drake.codegen``: straight-line code), the desired-pose source's
+    hot path; :meth:`StackedRowsFunction` returns it. A subclass that lists the attributes
+    holding its numbers (``_NUMBERS``: floats or lists of floats) and those that shape its code
+    (``_STRUCTURE``: flags) shares that function with every trajectory of its class and
+    structure (``mm_drake.codegen.Generated``): the numbers are its bound vector
+    (:attr:`parameters`), not constants of its code, except the entries 0, 1 and −1, which the
+    code folds (exactly, as a gain's zero) and which are therefore part of its structure
+    (:attr:`code_structure`). So trajectories that differ in their numbers (radius, period,
+    tilt, ...) trace and compile nothing new. A subclass that does not list them has its rows
+    traced per trajectory, its numbers folded into the code.
     """
+
+    #: The attributes holding the numbers the rows are computed from, in :attr:`parameters`'
+    #: order (None: not declared, see the class docstring).
+    _NUMBERS: tuple[str, ...] | None = None
+    #: The attributes (flags) that shape the generated code besides the numbers' 0, 1 and −1.
+    _STRUCTURE: tuple[str, ...] = ()
 
     def StackedRows(self, t: Scalar, kind: ScalarKind) -> list:
         """[p_d, Log R_d, ṗ_d, ω_d, p̈_d, ω̇_d] (18 scalars) at a time t inside the span, on
@@ -146,17 +166,74 @@ class PoseTrajectory(DesiredTrajectory):
 
     def StackedRowsFunction(self) -> Callable[[Sequence[float]], tuple]:
         """The float function ``f((t,)) -> 18 floats`` generated from :meth:`StackedRows`
-        (made once per trajectory and shared by its clones)."""
-        name = f"{self._GENERATED_NAME}_rows"
-
-        def Build():
-            return Trace(name, lambda tape, t: self.StackedRows(t[0], TRACE), {"t": 1},
-                         doc=f"the rows of {self!r} at time t, generated from "
-                             "PoseTrajectory.StackedRows")
-
-        return Cached(self, ("stacked_rows",), Build)
+        (looked up once per trajectory and shared by its clones; traced once per class and
+        structure, its bound vector ``trajectory_params`` the trajectory's :attr:`parameters`,
+        see the class docstring)."""
+        return Cached(self, ("stacked_rows",), self._GenerateRows)
 
     _GENERATED_NAME = "pose_trajectory"
+
+    def _GenerateRows(self):
+        name = f"{self._GENERATED_NAME}_rows"
+        if self._NUMBERS is None:
+            return Generated(self, name, lambda tape, t: self.StackedRows(t[0], TRACE),
+                             {"t": 1}, doc=f"the rows of {self!r} at time t, generated from "
+                                           "PoseTrajectory.StackedRows")
+        return Generated(_GENERATED_ROWS, name, _TracedRows, {"t": 1},
+                         parametrized={"trajectory_params": self},
+                         doc=f"the rows of a {type(self).__name__} at time t, generated from "
+                             "PoseTrajectory.StackedRows (trajectory_params: its parameters)")
+
+    def _Numbers(self) -> Iterator[tuple[str, list[float], bool]]:
+        """(attribute, its numbers as floats, a list?) for each of ``_NUMBERS``."""
+        for attribute in self._NUMBERS:
+            value = getattr(self, attribute)
+            if isinstance(value, (list, tuple, np.ndarray)):
+                yield attribute, [float(x) for x in value], True
+            else:
+                yield attribute, [float(value)], False
+
+    @property
+    def code_structure(self) -> Hashable:
+        """What the generated rows are keyed by: the class, its flags (``_STRUCTURE``) and
+        which of its numbers are 0, 1 or −1 (constants of the code); not the other numbers
+        (:attr:`parameters`).
+
+        Raises:
+            TypeError: a subclass that does not declare its numbers (``_NUMBERS``).
+        """
+        if self._NUMBERS is None:
+            raise TypeError(f"{type(self).__name__} does not list its numbers (_NUMBERS): its "
+                            "rows are generated per trajectory, not keyed by a structure")
+        return (type(self).__module__, type(self).__qualname__,
+                tuple(getattr(self, attribute) for attribute in self._STRUCTURE),
+                tuple((attribute, tuple(_Folded(x) for x in numbers))
+                      for attribute, numbers, _ in self._Numbers()))
+
+    @property
+    def parameters(self) -> tuple[float, ...]:
+        """The numbers the generated rows take at run time (their bound vector): those of
+        ``_NUMBERS`` in order, without the entries the code folds (0, 1, −1)."""
+        if self._NUMBERS is None:
+            return ()
+        return tuple(x for _, numbers, _ in self._Numbers() for x in numbers
+                     if _Folded(x) is None)
+
+    def WithParameters(self, values: Sequence[Scalar]) -> PoseTrajectory:
+        """A trajectory of this class and structure with the numbers ``values`` (in
+        :attr:`parameters`' layout; floats or traced scalars) and the folded entries: what
+        :meth:`StackedRows` is traced on. It holds nothing else (no span, no description), so
+        no other number of it can be folded into code shared by every parameter set."""
+        cls = type(self)
+        traced = cls.__new__(cls)
+        Trajectory.__init__(traced)
+        for attribute in self._STRUCTURE:
+            setattr(traced, attribute, getattr(self, attribute))
+        values = iter(values)
+        for attribute, numbers, is_list in self._Numbers():
+            entries = [x if _Folded(x) is not None else next(values) for x in numbers]
+            setattr(traced, attribute, entries if is_list else entries[0])
+        return traced
 
     def _Eval3Inside(self, t):
         v = self.StackedRowsFunction()((t,))
@@ -175,6 +252,18 @@ class PoseTrajectory(DesiredTrajectory):
         p, R = self._PoseInside(t, FLOAT)[:2]
         return RigidTransform(RotationMatrix(np.array(R, dtype=float).reshape(3, 3)),
                               np.asarray(p, dtype=float))
+
+
+def _Folded(x):
+    """``repr(x)`` for a number the generated code folds (0, 1, −1: exact in IEEE arithmetic,
+    so the code still computes the generic implementation's bits), None for a parameter."""
+    return repr(x) if x in (0.0, 1.0, -1.0) else None
+
+
+def _TracedRows(tape, t, trajectory):
+    """The generated rows' implementation: ``trajectory`` holds traced parameters
+    (:meth:`PoseTrajectory.WithParameters`)."""
+    return trajectory.StackedRows(t[0], TRACE)
 
 
 class PoseCircle(PoseTrajectory):
@@ -263,6 +352,9 @@ class PoseCircle(PoseTrajectory):
         return theta, self._phase + _HALF_PI, 0.0, zeta
 
     _GENERATED_NAME = "pose_circle"
+    _NUMBERS = ("_center", "_radius", "_omega", "_tilt", "_k", "_vertical", "_kz", "_phase",
+                "_t0", "_R0_rows")
+    _STRUCTURE = ("_turning",)
 
     def _PoseInside(self, t, kind):
         theta, psi, psi_dot, zeta = self._Angles(t)
@@ -361,6 +453,7 @@ class PosePointToPoint(PoseTrajectory):
         self._R0_rows = _Mat9(R0)
 
     _GENERATED_NAME = "pose_point_to_point"
+    _NUMBERS = ("_t0", "_duration", "_duration2", "_p0", "_delta", "_phi_rows", "_R0_rows")
 
     def _PoseInside(self, t, kind):
         s, sd, sdd = MinimumJerkProfile(t, self._t0, self._duration, self._duration2)
