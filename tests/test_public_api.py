@@ -13,7 +13,10 @@ def test_every_public_name_resolves_to_its_definition():
         if name == "__version__":
             continue
         value = getattr(mm_drake, name)
-        defined_in = getattr(value, "__module__", None)
+        # a class or function: the module that defines it; a value (PAPER_EXAMPLE, a
+        # Scenario): the module the front door names, which must hold that very object
+        defined_in = (getattr(value, "__module__", None) if isinstance(value, type) or callable(
+            value) else mm_drake._EXPORTS.get(name))
         if defined_in is not None and defined_in.startswith("mm_drake"):
             assert getattr(importlib.import_module(defined_in), name) is value, name
     assert set(dir(mm_drake)) >= set(mm_drake.__all__)
