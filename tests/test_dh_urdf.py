@@ -31,6 +31,8 @@ from pydrake.systems.framework import DiagramBuilder
 
 import mm_drake
 from mm_drake.analysis import verification as V
+from mm_drake.description.read import ReadUrdfDescription, UrdfDescriptionFromString
+from mm_drake.description.tree import JointLimits
 from mm_drake.kinematics.bases import DifferentialDriveBase, OmnidirectionalBase
 from mm_drake.kinematics.chain import MODIFIED, STANDARD, DHJoint, SerialChain
 from mm_drake.kinematics.joint_chain import JointChain
@@ -41,11 +43,6 @@ from mm_drake.robots import (
     PioneerCyton5Dof,
     WriteUrdfFromDH,
     dh_urdf,
-)
-from mm_drake.robots.urdf_description import (
-    JointLimits,
-    ReadUrdfDescription,
-    UrdfDescriptionFromString,
 )
 
 TOL = V.TOL_EXACT

@@ -24,6 +24,10 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import DiagramBuilder
 
 from mm_drake.analysis import verification as V
+from mm_drake.description.edit import WeldedValues
+from mm_drake.description.packages import ResolvePackageUri
+from mm_drake.description.read import ReadUrdfDescription
+from mm_drake.description.wheels import ReadDifferentialDriveWheels
 from mm_drake.dynamics.mass_properties import ValidateUrdfStringMassProperties
 from mm_drake.dynamics.multibody import MultibodyDynamics
 from mm_drake.dynamics.reduced import ReducedDynamics
@@ -40,12 +44,6 @@ from mm_drake.robots import (
 from mm_drake.robots.meshes import ReadStl, StlToObj
 from mm_drake.robots.ridgeback_ur5 import RIDGEBACK_UR5_URDF
 from mm_drake.robots.tiago import TIAGO_ARM_JOINTS
-from mm_drake.robots.urdf_description import (
-    ReadDifferentialDriveWheels,
-    ReadUrdfDescription,
-    ResolvePackageUri,
-    WeldedValues,
-)
 
 TOL = 1e-12
 

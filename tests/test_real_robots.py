@@ -25,6 +25,8 @@ from pydrake.multibody.plant import MultibodyPlant
 
 from mm_drake.analysis import verification as V
 from mm_drake.cli import main
+from mm_drake.description.packages import MakePackageMap, ResolveUrdfPath
+from mm_drake.description.read import ReadUrdfDescription
 from mm_drake.robots import (
     PMB2_BASE_URDF,
     PRESETS,
@@ -39,11 +41,6 @@ from mm_drake.robots import (
 from mm_drake.robots.pr2 import PR2_ARM_JOINTS, PR2_POINT_MASS_LINKS, PR2_URDF_URI
 from mm_drake.robots.repairs import InertiaFromGeometry
 from mm_drake.robots.tiago_pro import TIAGO_PRO_ARM_JOINTS, TIAGO_PRO_URDF_URI
-from mm_drake.robots.urdf_description import (
-    MakePackageMap,
-    ReadUrdfDescription,
-    ResolveUrdfPath,
-)
 
 TOL = 1e-12
 ERD = "package://example-robot-data/robots/"

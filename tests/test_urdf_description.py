@@ -21,20 +21,15 @@ from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable, PlanarJoint
 from pydrake.systems.framework import DiagramBuilder
 
+from mm_drake.description.edit import WeldedUrdfString, WeldedValues
+from mm_drake.description.packages import MakePackageMap, ResolvePackageUri
+from mm_drake.description.read import ReadUrdfDescription, UrdfDescriptionFromString
+from mm_drake.description.tree import ChainPath
+from mm_drake.description.wheels import ReadDifferentialDriveWheels
 from mm_drake.kinematics.bases import DifferentialDriveBase
 from mm_drake.kinematics.joint_chain import JointChain, PlanarBaseJoints
 from mm_drake.kinematics.model import MobileManipulatorModel
-from mm_drake.robots.urdf_description import (
-    ChainPath,
-    ChainToJointChain,
-    MakePackageMap,
-    ReadDifferentialDriveWheels,
-    ReadUrdfDescription,
-    ResolvePackageUri,
-    UrdfDescriptionFromString,
-    WeldedUrdfString,
-    WeldedValues,
-)
+from mm_drake.robots.urdf_chain import ChainToJointChain
 
 TOL = 1e-12
 

@@ -82,6 +82,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
+from mm_drake.description.tree import JointLimits
 from mm_drake.dynamics.mass_properties import (
     INERTIA_RELATIVE_TOLERANCE,
     ValidateUrdfStringMassProperties,
@@ -94,7 +95,6 @@ from mm_drake.kinematics.kinematic_chain import (
 )
 from mm_drake.kinematics.model import MobileManipulatorModel
 from mm_drake.kinematics.scalar import SnapTrig
-from mm_drake.robots.urdf_description import JointLimits
 
 if TYPE_CHECKING:
     import numpy.typing as npt
@@ -604,7 +604,7 @@ def WriteUrdfFromDH(chain: SerialChain | MobileManipulatorModel, links: Sequence
         path: a file to write (its folder must exist); None: only return the text.
         effort, velocity: the effort [N m or N] and velocity [rad/s or m/s] limits of every arm
             joint without its own in ``limits`` (the URDF specification requires both).
-        limits: arm joint name → :class:`~mm_drake.robots.urdf_description.JointLimits` or a
+        limits: arm joint name → :class:`~mm_drake.description.tree.JointLimits` or a
             dict with ``lower``, ``upper`` (the joint's range in q, rad or m; required for a
             prismatic joint; a revolute joint without one is ``continuous``), ``effort``,
             ``velocity``.

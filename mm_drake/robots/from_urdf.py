@@ -11,7 +11,7 @@ locked), so its links ride on the link it hangs from and their inertia counts th
 welded at 0, are rigid parts of the base: the base-level model has no wheel spin (the wheels'
 inertia about their axles is left out of D(q)).
 
-For Drake, the welded URDF text (:func:`~mm_drake.robots.urdf_description.WeldedUrdfString`) is
+For Drake, the welded URDF text (:func:`~mm_drake.description.edit.WeldedUrdfString`) is
 parsed into the plant and R is attached to the world by a Drake ``PlanarJoint`` from the world
 frame to R's body frame: its positions (x, y, θ) are R's origin in the world's x-y plane and
 its turn about the world's z, its velocities their time derivatives in the world frame
@@ -55,6 +55,15 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import PlanarJoint
 
 from mm_drake.codegen import Cached
+from mm_drake.description.edit import WeldedUrdfString, WeldedValues, WithFixedFrame
+from mm_drake.description.packages import ResolveUrdfPath
+from mm_drake.description.read import ReadUrdfDescription
+from mm_drake.description.tree import ChainPath, UrdfDescription
+from mm_drake.description.wheels import (
+    DifferentialDriveWheels,
+    ReadDifferentialDriveWheels,
+    WheelJoint,
+)
 from mm_drake.dynamics.mass_properties import (
     ValidateParsedMasses,
     ValidateUrdfStringMassProperties,
@@ -77,18 +86,7 @@ from mm_drake.robots.repairs import (
 )
 from mm_drake.robots.robot import Robot
 from mm_drake.robots.stance import CONTACT_TOLERANCE
-from mm_drake.robots.urdf_description import (
-    ChainPath,
-    ChainToJointChain,
-    DifferentialDriveWheels,
-    ReadDifferentialDriveWheels,
-    ReadUrdfDescription,
-    ResolveUrdfPath,
-    UrdfDescription,
-    WeldedUrdfString,
-    WeldedValues,
-    WithFixedFrame,
-)
+from mm_drake.robots.urdf_chain import ChainToJointChain
 from mm_drake.wheels.base import ActuatedJointsInputMatrix, DifferentialDriveWheelBase
 
 if TYPE_CHECKING:
@@ -294,7 +292,7 @@ class UrdfRobot(Robot):
         the plant is registered with a SceneGraph, STL visuals are given as OBJ copies, which
         Meshcat can draw (:mod:`mm_drake.robots.meshes`)."""
         parser = Parser(plant)
-        where = self._description._Where()
+        where = self._description.Where()
         text = self._welded_urdf
         if plant.geometry_source_is_registered():
             # Geometry goes to a SceneGraph (e.g. for Meshcat, which draws no STL).
@@ -361,14 +359,7 @@ def _WheelJointNames(description, wheel_joints, on_path, base_kind):
                          f"{wheel_joints!r}")
     names = tuple(wheel_joints)
     for name in names:
-        if not isinstance(name, str) or name not in description.joints:
-            known = [j.name for j in description.moving_joints()]
-            raise ValueError(f"wheel joint {name!r} is not a joint of {description._Where()}; "
-                             f"its moving joints: {known}")
-        joint = description.joints[name]
-        if joint.type not in ("revolute", "continuous"):
-            raise ValueError(f"wheel joint {name!r} is {joint.type}; a wheel turns on a revolute "
-                             "or continuous joint")
+        WheelJoint(description, name)
         if name in on_path:
             raise ValueError(f"wheel joint {name!r} is on the chain to the end effector; a "
                              "wheel hangs from the base, off the chain")
@@ -469,7 +460,7 @@ def _RefuseFixedBaseArm(description, on_path, wheel_joints) -> None:
     link (nothing welded to it that weighs, no wheel, caster or other moving part off the chain)
     lighter than the arm it carries, and no wheel joints are named."""
     root = description.root_link
-    where = description._Where()
+    where = description.Where()
     mount = ("mount it on a base first: mm_drake.robots.MountArm(arm_urdf, base_urdf, "
              "parent_link=..., xyz=..., rpy=...) writes one URDF of both that FromUrdf reads "
              "(in a robot file: a [mount] table), e.g. on the differential-drive base "
@@ -522,7 +513,7 @@ def _BaseWarnings(robot: UrdfRobot, base_kind: str | None) -> list[str]:
     from mm_drake.robots.stance import WheelsOffTheAxle
 
     description, out = robot.description, []
-    where = description._Where()
+    where = description.Where()
     if base_kind == DIFFERENTIAL_DRIVE:
         chain = set(robot.model.position_names()[3:])
         off = WheelsOffTheAxle(description, robot.wheel_joints, on_path=chain)
@@ -675,7 +666,7 @@ def FromUrdf(path: str | os.PathLike[str], *, base: str | WheeledBase, end_effec
                                      angle_snap=angle_snap)
     model = MobileManipulatorModel(chain, wheeled_base, task=task,
                                    name=name or description.name or file.stem)
-    where = description._Where()
+    where = description.Where()
     text, removed = WithoutWhatDrakeIgnores(WeldedUrdfString(
         description, chain_path, locked, drop_unsupported_collision_meshes=True,
         angle_snap=angle_snap, point_mass_links=point_mass_links, moving_joints=moving))

@@ -65,12 +65,12 @@ from mm_drake.kinematics.units import SignalUnits
 if TYPE_CHECKING:
     import numpy.typing as npt
 
+    from mm_drake.description.tree import UrdfDescription
     from mm_drake.dynamics.limits import ActuatorLimits
     from mm_drake.dynamics.reduced import ReducedDynamics
     from mm_drake.kinematics.model import MobileManipulatorModel
     from mm_drake.robots.robot import Robot
     from mm_drake.robots.support import SupportMargins
-    from mm_drake.robots.urdf_description import UrdfDescription
 
 __all__ = [
     "ActuatorCoordinates",

@@ -23,7 +23,7 @@ Details:
   written — they resolve wherever the package is known, as they did for the source files (every
   one is resolved once when the result is read back); a relative path becomes a ``file://`` URI
   of the absolute path, since the result is written elsewhere.
-- The result is read back (:func:`~mm_drake.robots.urdf_description.ReadUrdfDescription`:
+- The result is read back (:func:`~mm_drake.description.read.ReadUrdfDescription`:
   one tree, every mesh resolved) before it is returned.
 """
 
@@ -39,12 +39,10 @@ from pathlib import Path
 
 from pydrake.math import RigidTransform, RollPitchYaw
 
-from mm_drake.robots.urdf_description import (
-    ParseUrdfXml,
-    ReadUrdfDescription,
-    ResolveUrdfPath,
-    UrdfDescription,
-)
+from mm_drake.description.elements import ParseUrdfXml
+from mm_drake.description.packages import ResolveUrdfPath
+from mm_drake.description.read import ReadUrdfDescription
+from mm_drake.description.tree import UrdfDescription
 from mm_drake.validation import FiniteVector
 
 __all__ = ["MOUNTED_FOLDER", "MountArm"]
@@ -151,7 +149,7 @@ def MountArm(arm_urdf: str | os.PathLike[str], base_urdf: str | os.PathLike[str]
     arm = ReadUrdfDescription(arm_file, package_paths=package_paths)
     base = ReadUrdfDescription(base_file, package_paths=package_paths)
     if not isinstance(parent_link, str) or parent_link not in base.links:
-        base._CheckLink(str(parent_link))
+        base.CheckLink(str(parent_link))
     xyz = FiniteVector("xyz", xyz, 3, ("x", "y", "z"), owner="MountArm")
     rpy = FiniteVector("rpy", rpy, 3, ("roll", "pitch", "yaw"), owner="MountArm")
     if not isinstance(prefix, str):

@@ -28,7 +28,7 @@ The wheel level (``PioneerCyton5Dof(wheel_level=True)``, :mod:`mm_drake.wheels`)
 driven wheels' angles, q = (x, y, φ, θ4, θ5, θ_L, θ_R), η = (θ̇_L, θ̇_R, θ̇4, θ̇5), τ = (the
 wheel motor torques, the arm torques), k = 3. The URDF lumps the wheels into the 9 kg body;
 the wheel-level description is that file with the two driven wheels split out of the body
-(:func:`mm_drake.wheels.parts.SplitWheels`: the body without them plus them welded is the
+(:func:`mm_drake.description.wheels.SplitWheels`: the body without them plus them welded is the
 file's body, so the base-level model is unchanged) and the caster given a collision sphere.
 The wheel data (:data:`PIONEER_WHEELS`):
 
@@ -56,6 +56,12 @@ from typing import TYPE_CHECKING
 
 from pydrake.math import RigidTransform, RotationMatrix
 
+from mm_drake.description.wheels import (
+    CollisionSphere,
+    DifferentialDriveWheels,
+    SplitWheels,
+    WheelPart,
+)
 from mm_drake.dynamics.mass_properties import (
     ValidateParsedMasses,
     ValidateUrdfStringMassProperties,
@@ -64,16 +70,14 @@ from mm_drake.kinematics.bases import DifferentialDriveBase
 from mm_drake.kinematics.chain import MODIFIED, STANDARD, SerialChain
 from mm_drake.kinematics.model import MobileManipulatorModel
 from mm_drake.robots.robot import Robot
-from mm_drake.robots.urdf_description import DifferentialDriveWheels
 from mm_drake.wheels.base import ActuatedJointsInputMatrix, DifferentialDriveWheelBase
-from mm_drake.wheels.parts import CollisionSphere, SplitWheels, WheelPart
 
 if TYPE_CHECKING:
     from pydrake.multibody.plant import MultibodyPlant
     from pydrake.multibody.tree import ModelInstanceIndex
 
+    from mm_drake.description.tree import UrdfDescription
     from mm_drake.kinematics.tasks import TaskPosture
-    from mm_drake.robots.urdf_description import UrdfDescription
 
 __all__ = [
     "PAPER_TABLE_1",
@@ -284,7 +288,7 @@ class PioneerCyton5Dof(Robot):
         if not self._wheel_level:
             return super().Description()
         from mm_drake.codegen import Cached
-        from mm_drake.robots.urdf_description import UrdfDescriptionFromString
+        from mm_drake.description.read import UrdfDescriptionFromString
 
         return Cached(self, "wheel_level_description", lambda: UrdfDescriptionFromString(
             self.wheel_level_urdf, base_directory=PIONEER_CYTON_5DOF_URDF.parent,

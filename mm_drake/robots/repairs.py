@@ -57,11 +57,7 @@ from pydrake.multibody.tree import CalcSpatialInertia, SpatialInertia, UnitInert
 from mm_drake.dynamics.mass_properties import NonPhysicalInertias
 
 if TYPE_CHECKING:
-    from mm_drake.robots.urdf_description import (
-        GeometrySummary,
-        LinkDescription,
-        UrdfDescription,
-    )
+    from mm_drake.description.tree import GeometrySummary, LinkDescription, UrdfDescription
 
 __all__ = [
     "INERTIA_REPAIRS",

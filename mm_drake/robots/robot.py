@@ -45,9 +45,9 @@ if TYPE_CHECKING:
     from pydrake.multibody.plant import MultibodyPlant_
     from pydrake.multibody.tree import ModelInstanceIndex
 
+    from mm_drake.description.tree import UrdfDescription
     from mm_drake.dynamics.reduced import InputMatrixSpec
     from mm_drake.robots.summary import RobotSummary
-    from mm_drake.robots.urdf_description import UrdfDescription
 
 __all__ = ["Robot"]
 
@@ -269,7 +269,7 @@ class Robot:
     def Description(self) -> UrdfDescription:
         """The robot's description as read (a ``UrdfDescription``): its links, joints and
         their ``<limit>`` elements."""
-        from mm_drake.robots.urdf_description import ReadUrdfDescription
+        from mm_drake.description.read import ReadUrdfDescription
 
         return Cached(self, "urdf_description", lambda: ReadUrdfDescription(
             self._urdf_path, package_paths=self._package_paths or None))

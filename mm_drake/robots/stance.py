@@ -35,13 +35,13 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from mm_drake.robots.urdf_description import JointPoseInRoot
+from mm_drake.description.tree import JointPoseInRoot
 
 if TYPE_CHECKING:
     from collections.abc import Collection
 
+    from mm_drake.description.tree import UrdfDescription
     from mm_drake.robots.from_urdf import UrdfRobot
-    from mm_drake.robots.urdf_description import UrdfDescription
 
 __all__ = [
     "CONTACT_TOLERANCE",

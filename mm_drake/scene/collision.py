@@ -74,7 +74,7 @@ if TYPE_CHECKING:
     from pydrake.multibody.plant import MultibodyPlant
     from pydrake.multibody.tree import ModelInstanceIndex
 
-    from mm_drake.robots.urdf_description import GeometrySummary
+    from mm_drake.description.tree import GeometrySummary
 
 __all__ = [
     "CONVEX_HULL",
