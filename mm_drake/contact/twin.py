@@ -55,7 +55,6 @@ the rolling radius by that much.
 from __future__ import annotations
 
 import math
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -77,6 +76,7 @@ from pydrake.multibody.plant import (
 )
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from mm_drake.description.edit import ContactText, JointChildLinks
 from mm_drake.robots.meshes import MeshcatVisualUrdf
 from mm_drake.robots.robot import Robot
 from mm_drake.scene.collision import RobotCollisionGeometry
@@ -174,54 +174,6 @@ class _Sphere:
     is_wheel: bool
 
 
-def _RigidWithRoot(root, root_link):
-    """Links joined to the root link by fixed joints only."""
-    children = {}
-    for joint in root.findall("joint"):
-        children.setdefault(joint.find("parent").get("link"), []).append(
-            (joint.get("type"), joint.find("child").get("link")))
-    rigid, stack = {root_link}, [root_link]
-    while stack:
-        for kind, child in children.get(stack.pop(), []):
-            if kind == "fixed" and child not in rigid:
-                rigid.add(child)
-                stack.append(child)
-    return rigid
-
-
-def _Xyz(element):
-    origin = element.find("origin")
-    if origin is None:
-        return (0.0, 0.0, 0.0)
-    return tuple(float(v) for v in origin.get("xyz", "0 0 0").split())
-
-
-def _ContactText(text, root_link, wheel_links, wheel_radius):
-    """The text without collision geometry and transmissions, and the contact spheres: one per
-    driven wheel (its collision's centre, the wheel radius), and every collision sphere rigid
-    with the root link."""
-    root = ET.fromstring(text)
-    rigid = _RigidWithRoot(root, root_link)
-    spheres = []
-    for link in root.findall("link"):
-        name = link.get("name")
-        for collision in link.findall("collision"):
-            shape = collision.find("geometry")
-            shape = shape[0] if shape is not None and len(shape) else None
-            if name in wheel_links:
-                spheres.append(_Sphere(name, _Xyz(collision), wheel_radius, True))
-            elif name in rigid and shape is not None and shape.tag == "sphere":
-                spheres.append(_Sphere(name, _Xyz(collision), float(shape.get("radius")),
-                                       False))
-            link.remove(collision)
-    for link_name in wheel_links:
-        if not any(s.link == link_name for s in spheres):
-            spheres.append(_Sphere(link_name, (0.0, 0.0, 0.0), wheel_radius, True))
-    for transmission in root.findall("transmission"):
-        root.remove(transmission)
-    return ET.tostring(root, encoding="unicode"), spheres
-
-
 class ContactTwin:
     """The contact twin of a wheel-level robot: how to build its plant and read its state.
 
@@ -259,15 +211,16 @@ class ContactTwin:
         coordinates = robot.plant_coordinates or model.position_names()
         self.wheel_joints = tuple(coordinates[-2:])
         wheel_links = []
-        joints = {j.get("name"): j for j in ET.fromstring(text).findall("joint")}
+        joints = JointChildLinks(text)
         for name in self.wheel_joints:
             if name not in joints:
                 raise ValueError(f"the free-base description of {robot.name!r} has no wheel "
                                  f"joint {name!r}")
-            wheel_links.append(joints[name].find("child").get("link"))
+            wheel_links.append(joints[name])
         self.wheel_links = tuple(wheel_links)
-        self.text, self.spheres = _ContactText(text, self.root_link, self.wheel_links,
-                                               base.wheel_radius)
+        self.text, spheres = ContactText(text, self.root_link, self.wheel_links,
+                                         base.wheel_radius)
+        self.spheres = [_Sphere(*sphere) for sphere in spheres]
         # The joint of each coordinate of q after (x, y, φ), and of each actuator.
         self.coordinate_joints = tuple(coordinates[3:])
         n, m = model.num_positions(), model.num_actuators()

@@ -24,6 +24,7 @@ from mm_drake.analysis.visualization import (
     VisualPlant,
     WriteAnimationHtml,
 )
+from mm_drake.description.edit import WithRobotName
 from mm_drake.robots.meshes import MeshcatVisualUrdf
 
 if TYPE_CHECKING:
@@ -117,14 +118,10 @@ def _TwinText(comparison):
     """(URDF text, root link) of the twin, as its plant was built (collisions dropped), its
     robot renamed ``<name>_contact`` (Meshcat names geometry by model instance: the two robots
     must not share a name)."""
-    import xml.etree.ElementTree as ET
-
     from mm_drake.contact.twin import ContactTwin
 
     twin = ContactTwin(comparison.robot, comparison.parameters)
-    root = ET.fromstring(twin.text)
-    root.set("name", f"{root.get('name', 'robot')}_contact")
-    return ET.tostring(root, encoding="unicode"), twin.root_link
+    return WithRobotName(twin.text, lambda name: f"{name}_contact"), twin.root_link
 
 
 def SaveComparisonAnimationHtml(path: str | os.PathLike[str], comparison: PhysicsComparison,

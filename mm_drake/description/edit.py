@@ -5,17 +5,34 @@ description, in one place.
 - ``WeldedValues`` / ``WeldedUrdfString``: the joints off a chain, and those locked, made
   ``fixed`` at their values, every filename an absolute ``file://`` URI, for Drake's
   ``Parser.AddModelsFromString``.
+- inertias: ``ChainBodies`` (the bodies a moving joint turns, and what every other link is
+  welded to), ``WithInertials`` (a link's centre of mass and rotational inertia replaced, as
+  :mod:`mm_drake.robots.repairs` repairs them), ``WithWeldedSphere`` (a payload).
+- ``WithoutElements``, ``WithRobotName``, ``WithVisualMeshes``, ``JointChildLinks``,
+  ``ContactText`` (the contact twin's text and contact spheres).
+- ``WithoutWhatDrakeIgnores``: what Drake's URDF parser warns about and then ignores, at every
+  plant made (a PR2 plant: 34 warnings), removed and counted: joints' ``<safety_controller>``
+  and ``<calibration>``; the ``friction`` of ``<dynamics>`` (neither Drake's plant nor eq. 7 has
+  joint friction); a ``<link>``'s ``type`` attribute (a legacy attribute, e.g. PR2's
+  ``type="laser"``); ``<mechanicalReduction>`` (Drake does not support a reduction other than 1
+  and ignores it); transmissions of other types than ``SimpleTransmission`` and transmissions of
+  joints that are fixed (Drake skips both).
+
+Each takes and returns text, so that what went into a plant can be read and compared.
 """
 
 from __future__ import annotations
 
-from collections.abc import Collection, Iterable, Mapping
+from collections.abc import Callable, Collection, Iterable, Mapping
 from pathlib import Path
 
+import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw
 
 from mm_drake.description.elements import (
     AddFixedJoint,
+    AddInertial,
+    ElementFromText,
     FormatNumbers,
     LineTree,
     RemoveChildren,
@@ -38,14 +55,25 @@ from mm_drake.description.tree import (
 
 __all__ = [
     "DRAKE_COLLISION_MESH_EXTENSIONS",
+    "ChainBodies",
+    "ContactText",
+    "JointChildLinks",
     "WeldedUrdfString",
     "WeldedValues",
     "WithFixedFrame",
+    "WithInertials",
+    "WithRobotName",
+    "WithVisualMeshes",
+    "WithWeldedSphere",
+    "WithoutElements",
+    "WithoutWhatDrakeIgnores",
 ]
 
 #: Mesh formats Drake can use for collision (it builds their convex hull); others (.stl,
 #: .dae) are fine as visuals but make SceneGraph refuse the model as collision geometry.
 DRAKE_COLLISION_MESH_EXTENSIONS = (".obj", ".vtk", ".gltf")
+#: The entries of ``<inertia>``, in the order of a rotational inertia's moments then products.
+_INERTIA_KEYS = ("ixx", "iyy", "izz", "ixy", "ixz", "iyz")
 
 
 def WithFixedFrame(description: UrdfDescription, parent_link: str, name: str,
@@ -225,3 +253,196 @@ def WeldedUrdfString(description: UrdfDescription,
             if texture.get("filename"):
                 texture.set("filename", FileUri(resolver(texture.get("filename"), at)))
     return UrdfText(root)
+
+
+# ---- inertias ----------------------------------------------------------------------------------
+def ChainBodies(text: str) -> tuple[set[str], dict[str, str]]:
+    """(the chain bodies of URDF text: its root link and the child of every joint that is not
+    fixed; for every other link, the chain body it is welded to)."""
+    root = ElementFromText(text)
+    parent_of, moving_child = {}, set()
+    for joint in root.findall("joint"):
+        parent, child = joint.find("parent"), joint.find("child")
+        if parent is None or child is None:
+            continue
+        parent_of[child.get("link")] = parent.get("link")
+        if joint.get("type") != "fixed":
+            moving_child.add(child.get("link"))
+    links = [link.get("name") for link in root.findall("link")]
+    bodies = {name for name in links if name not in parent_of} | moving_child
+    welded_to = {}
+    for name in links:
+        current = name
+        while current not in bodies and current in parent_of:
+            current = parent_of[current]
+        welded_to[name] = current
+    return bodies, welded_to
+
+
+def WithInertials(text: str, inertials: Mapping[str, tuple[Iterable[float], np.ndarray]]) -> str:
+    """URDF text with the ``<inertial>`` of each link named in ``inertials`` given a new centre of
+    mass p_LCm [m] (its origin, rpy 0) and rotational inertia I about it [kg m², 3 x 3]; the mass
+    stays. Each link must have an ``<inertial>`` with an ``<inertia>``."""
+    root = ElementFromText(text)
+    for link in root.findall("link"):
+        if link.get("name") not in inertials:
+            continue
+        p_LCm, I = inertials[link.get("name")]
+        inertial = link.find("inertial")
+        SetOrigin(inertial, p_LCm, "0 0 0")
+        inertia = inertial.find("inertia")
+        values = (I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2])
+        for key, value in zip(_INERTIA_KEYS, values):
+            inertia.set(key, repr(float(value) + 0.0))
+    return UrdfText(root)
+
+
+def WithWeldedSphere(text: str, parent_link: str, link: str, joint: str, mass: float,
+                     radius: float) -> str:
+    """URDF text with one more link, ``link``: a uniform solid sphere of ``mass`` [kg] and
+    ``radius`` [m] (its visual a sphere), welded to ``parent_link`` at its origin by the fixed
+    joint ``joint``."""
+    root = ElementFromText(text)
+    element = SubElement(root, "link", {"name": link})
+    moment = repr(0.4 * mass * radius**2)
+    AddInertial(element, repr(float(mass)), {"ixx": moment, "ixy": "0", "ixz": "0",
+                                             "iyy": moment, "iyz": "0", "izz": moment})
+    visual = SubElement(element, "visual", {"name": link})
+    geometry = SubElement(visual, "geometry")
+    SubElement(geometry, "sphere", {"radius": repr(radius)})
+    AddFixedJoint(root, joint, parent_link, link)
+    return UrdfText(root)
+
+
+# ---- elements removed, renamed, replaced ---------------------------------------------------------
+def WithoutElements(text: str, joints: Collection[str] = (), links: Collection[str] = ()
+                    ) -> str:
+    """URDF text without the ``<joint>`` elements named in ``joints`` and the ``<link>`` elements
+    named in ``links`` (nothing else changes: the caller keeps the tree whole)."""
+    root = ElementFromText(text)
+    for tag, names in (("joint", joints), ("link", links)):
+        for element in list(root.findall(tag)):
+            if element.get("name") in names:
+                root.remove(element)
+    return UrdfText(root)
+
+
+def WithRobotName(text: str, name: Callable[[str], str]) -> str:
+    """URDF text with the ``<robot>``'s name replaced by ``name(old name)`` (``"robot"`` where it
+    has none)."""
+    root = ElementFromText(text)
+    root.set("name", name(root.get("name", "robot")))
+    return UrdfText(root)
+
+
+def JointChildLinks(text: str) -> dict[str, str]:
+    """Each ``<joint>``'s name → its child link, in URDF text."""
+    return {joint.get("name"): joint.find("child").get("link")
+            for joint in ElementFromText(text).findall("joint")}
+
+
+def WithVisualMeshes(text: str, replace: Callable[[str], str | None]) -> str:
+    """URDF text with every visual mesh's filename ``f`` replaced by ``replace(f)`` where that is
+    not None; ``text`` itself if none is replaced."""
+    root = ElementFromText(text)
+    changed = False
+    for mesh in root.findall("link/visual/geometry/mesh"):
+        new = replace(mesh.get("filename", ""))
+        if new is not None:
+            mesh.set("filename", new)
+            changed = True
+    return UrdfText(root) if changed else text
+
+
+def ContactText(text: str, root_link: str, wheel_links: Collection[str], wheel_radius: float
+                ) -> tuple[str, list[tuple[str, tuple[float, ...], float, bool]]]:
+    """(the text without collision geometry and transmissions, the contact spheres as (link,
+    centre in the link's frame, radius, is a wheel)): one per driven wheel (its collision's
+    centre, the wheel radius; the link's origin if it has no collision), and every collision
+    sphere rigid with the root link (joined to it by fixed joints only)."""
+    root = ElementFromText(text)
+    rigid = _RigidWithRoot(root, root_link)
+    spheres = []
+    for link in root.findall("link"):
+        name = link.get("name")
+        for collision in link.findall("collision"):
+            shape = collision.find("geometry")
+            shape = shape[0] if shape is not None and len(shape) else None
+            if name in wheel_links:
+                spheres.append((name, _Xyz(collision), wheel_radius, True))
+            elif name in rigid and shape is not None and shape.tag == "sphere":
+                spheres.append((name, _Xyz(collision), float(shape.get("radius")), False))
+            link.remove(collision)
+    for link_name in wheel_links:
+        if not any(s[0] == link_name for s in spheres):
+            spheres.append((link_name, (0.0, 0.0, 0.0), wheel_radius, True))
+    for transmission in root.findall("transmission"):
+        root.remove(transmission)
+    return UrdfText(root), spheres
+
+
+def _RigidWithRoot(root, root_link):
+    """Links joined to the root link by fixed joints only."""
+    children = {}
+    for joint in root.findall("joint"):
+        children.setdefault(joint.find("parent").get("link"), []).append(
+            (joint.get("type"), joint.find("child").get("link")))
+    rigid, stack = {root_link}, [root_link]
+    while stack:
+        for kind, child in children.get(stack.pop(), []):
+            if kind == "fixed" and child not in rigid:
+                rigid.add(child)
+                stack.append(child)
+    return rigid
+
+
+def _Xyz(element):
+    origin = element.find("origin")
+    if origin is None:
+        return (0.0, 0.0, 0.0)
+    return tuple(float(v) for v in origin.get("xyz", "0 0 0").split())
+
+
+# ---- what Drake's parser ignores -----------------------------------------------------------------
+def WithoutWhatDrakeIgnores(text: str) -> tuple[str, dict[str, int]]:
+    """(the URDF text without the elements and attributes Drake's parser ignores with a warning,
+    how many of each kind went); see the module docstring. The keys of the counts are plain
+    words (``"<mechanicalReduction>"``, ...); kinds not found are left out."""
+    root = ElementFromText(text)
+    removed: dict[str, int] = {}
+
+    def Count(what, k=1):
+        if k:
+            removed[what] = removed.get(what, 0) + k
+
+    fixed = set()
+    for joint in root.findall("joint"):
+        if joint.get("type") == "fixed":
+            fixed.add(joint.get("name"))
+        for tag in ("safety_controller", "calibration"):
+            for child in joint.findall(tag):
+                joint.remove(child)
+                Count(f"<{tag}>")
+        for dynamics in joint.findall("dynamics"):
+            if dynamics.attrib.pop("friction", None) is not None:
+                Count("joint friction")
+    for link in root.findall("link"):
+        if link.attrib.pop("type", None) is not None:
+            Count("link 'type' attributes")
+    for transmission in root.findall("transmission"):
+        kind = transmission.find("type")
+        kind = (kind.text or "") if kind is not None else transmission.get("type", "")
+        if "SimpleTransmission" not in kind:
+            root.remove(transmission)
+            Count("transmissions not of type SimpleTransmission")
+            continue
+        joints = {j.get("name") for j in transmission.findall("joint")}
+        if joints and joints <= fixed:
+            root.remove(transmission)
+            Count("transmissions of fixed joints")
+            continue
+        for holder in (transmission, *transmission.findall("actuator")):
+            for child in holder.findall("mechanicalReduction"):
+                holder.remove(child)
+                Count("<mechanicalReduction>")
+    return UrdfText(root), removed

@@ -36,12 +36,13 @@ from __future__ import annotations
 
 import math
 import os
-import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 from pydrake.multibody.tree import BodyIndex, JointIndex
+
+from mm_drake.description.elements import ElementFromFile, ElementFromText, XmlError
 
 if TYPE_CHECKING:
     from pydrake.multibody.plant import MultibodyPlant, MultibodyPlant_
@@ -174,8 +175,8 @@ def ValidateUrdfMassProperties(urdf_path: str | os.PathLike[str]) -> dict[str, f
     """
     path = Path(urdf_path)
     try:
-        root = ET.parse(path).getroot()
-    except ET.ParseError:
+        root = ElementFromFile(path)
+    except XmlError:
         return {}
     return _ValidateRobotElement(root, path)
 
@@ -186,8 +187,8 @@ def ValidateUrdfStringMassProperties(text: str,
     file, for ``Parser.AddModelsFromString``); ``where`` names it in the messages (the file it
     was made from)."""
     try:
-        root = ET.fromstring(text)
-    except ET.ParseError:
+        root = ElementFromText(text)
+    except XmlError:
         return {}
     return _ValidateRobotElement(root, where)
 
@@ -242,8 +243,8 @@ def NonPhysicalInertias(text: str, where: str | os.PathLike[str]) -> dict[str, s
     that is not a URDF. The other rules (numbers, masses) still raise here: they have no
     repair."""
     try:
-        root = ET.fromstring(text)
-    except ET.ParseError:
+        root = ElementFromText(text)
+    except XmlError:
         return {}
     if root.tag != "robot":
         return {}

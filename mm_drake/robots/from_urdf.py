@@ -22,7 +22,7 @@ the model's q by name.
 Collision meshes Drake cannot use (.stl, .dae) are dropped (mm_drake uses no contact), so the
 plant can be registered with a SceneGraph (visualization); visuals are kept. What Drake's parser
 ignores, and would warn about at every plant made, is removed from the text and counted
-(:func:`~mm_drake.robots.repairs.WithoutWhatDrakeIgnores`: safety controllers, calibrations,
+(:func:`~mm_drake.description.edit.WithoutWhatDrakeIgnores`: safety controllers, calibrations,
 joint friction, links' ``type`` attributes, mechanical reductions, transmissions Drake skips;
 ``UrdfRobot.removed_elements``). A joint's ``damping`` stays in the text; mm_drake's dynamics
 (D, C q̇ and g of eq. 7) do not use it.
@@ -55,7 +55,12 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import PlanarJoint
 
 from mm_drake.codegen import Cached
-from mm_drake.description.edit import WeldedUrdfString, WeldedValues, WithFixedFrame
+from mm_drake.description.edit import (
+    WeldedUrdfString,
+    WeldedValues,
+    WithFixedFrame,
+    WithoutWhatDrakeIgnores,
+)
 from mm_drake.description.packages import ResolveUrdfPath
 from mm_drake.description.read import ReadUrdfDescription
 from mm_drake.description.tree import ChainPath, UrdfDescription
@@ -82,7 +87,6 @@ from mm_drake.robots.repairs import (
     INERTIA_REPAIRS,
     InertiaRepair,
     RepairInertias,
-    WithoutWhatDrakeIgnores,
 )
 from mm_drake.robots.robot import Robot
 from mm_drake.robots.stance import CONTACT_TOLERANCE
@@ -235,7 +239,8 @@ class UrdfRobot(Robot):
     @property
     def removed_elements(self) -> dict:
         """What was removed from the text Drake parses because Drake's parser ignores it (with
-        a warning per item): kind → count (``mm_drake.robots.repairs.WithoutWhatDrakeIgnores``)."""
+        a warning per item): kind → count
+        (``mm_drake.description.edit.WithoutWhatDrakeIgnores``)."""
         return dict(self.__dict__.get("_removed_elements", {}))
 
     @property

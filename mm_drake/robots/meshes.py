@@ -15,11 +15,12 @@ import hashlib
 import re
 import shutil
 import tempfile
-import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
+
+from mm_drake.description.edit import WithVisualMeshes
 
 if TYPE_CHECKING:
     import os
@@ -94,15 +95,13 @@ def StlToObj(path: str | os.PathLike[str]) -> Path:
 def MeshcatVisualUrdf(text: str) -> str:
     """URDF text whose ``.stl`` visual meshes (given as ``file://`` URIs or absolute paths, as
     in ``WeldedUrdfString``'s output) point to OBJ copies (:func:`StlToObj`)."""
-    root = ET.fromstring(text)
-    changed = False
-    for mesh in root.findall("link/visual/geometry/mesh"):
-        filename = mesh.get("filename", "")
+
+    def Obj(filename):
         if not filename.lower().endswith(".stl"):
-            continue
+            return None
         local = filename[len("file://"):] if filename.startswith("file://") else filename
         if not Path(local).is_absolute():
-            continue
-        mesh.set("filename", "file://" + str(StlToObj(local)))
-        changed = True
-    return ET.tostring(root, encoding="unicode") if changed else text
+            return None
+        return "file://" + str(StlToObj(local))
+
+    return WithVisualMeshes(text, Obj)

@@ -56,6 +56,7 @@ from typing import TYPE_CHECKING
 
 from pydrake.math import RigidTransform, RotationMatrix
 
+from mm_drake.description.edit import WithoutElements, WithWeldedSphere
 from mm_drake.description.wheels import (
     CollisionSphere,
     DifferentialDriveWheels,
@@ -153,8 +154,6 @@ def PioneerWheelLevelUrdf(payload: float = 0.0) -> str:
     out of ``base_link`` and the caster's collision sphere (see the module docstring); with
     ``payload`` > 0 [kg], a uniform sphere of that mass (radius 0.03 m) held at the end
     effector (a link ``payload`` welded to ``end_effector``)."""
-    import xml.etree.ElementTree as ET
-
     text = SplitWheels(PIONEER_CYTON_5DOF_URDF.read_text(), "base_link", PIONEER_WHEELS,
                        spheres=(PIONEER_CASTER,), remove_visuals=_LUMPED_WHEEL_VISUALS)
     if isinstance(payload, bool) or not isinstance(payload, (int, float)) or \
@@ -162,22 +161,8 @@ def PioneerWheelLevelUrdf(payload: float = 0.0) -> str:
         raise ValueError(f"payload must be a mass >= 0 kg; got {payload!r}")
     if payload == 0.0:
         return text
-    root = ET.fromstring(text)
-    link = ET.SubElement(root, "link", {"name": "payload"})
-    inertial = ET.SubElement(link, "inertial")
-    ET.SubElement(inertial, "origin", {"xyz": "0 0 0", "rpy": "0 0 0"})
-    ET.SubElement(inertial, "mass", {"value": repr(float(payload))})
-    moment = repr(0.4 * payload * PAYLOAD_RADIUS**2)
-    ET.SubElement(inertial, "inertia", {"ixx": moment, "ixy": "0", "ixz": "0", "iyy": moment,
-                                        "iyz": "0", "izz": moment})
-    visual = ET.SubElement(link, "visual", {"name": "payload"})
-    geometry = ET.SubElement(visual, "geometry")
-    ET.SubElement(geometry, "sphere", {"radius": repr(PAYLOAD_RADIUS)})
-    joint = ET.SubElement(root, "joint", {"name": "payload_weld", "type": "fixed"})
-    ET.SubElement(joint, "parent", {"link": PIONEER_CYTON_5DOF_END_EFFECTOR})
-    ET.SubElement(joint, "child", {"link": "payload"})
-    ET.SubElement(joint, "origin", {"xyz": "0 0 0", "rpy": "0 0 0"})
-    return ET.tostring(root, encoding="unicode")
+    return WithWeldedSphere(text, PIONEER_CYTON_5DOF_END_EFFECTOR, "payload", "payload_weld",
+                            payload, PAYLOAD_RADIUS)
 
 
 def _X_W0() -> RigidTransform:
@@ -300,16 +285,8 @@ class PioneerCyton5Dof(Robot):
         ``base_link`` is the root (a free body in a plant)."""
         if not self._wheel_level:
             return super().FreeBaseDescription()
-        import xml.etree.ElementTree as ET
-
-        root = ET.fromstring(self.wheel_level_urdf)
-        for joint in list(root.findall("joint")):
-            if joint.get("name") in PIONEER_CYTON_5DOF_JOINT_NAMES[:3]:
-                root.remove(joint)
-        for link in list(root.findall("link")):
-            if link.get("name") in ("world", "base_x", "base_y"):
-                root.remove(link)
-        return ET.tostring(root, encoding="unicode"), "base_link"
+        return WithoutElements(self.wheel_level_urdf, joints=PIONEER_CYTON_5DOF_JOINT_NAMES[:3],
+                               links=("world", "base_x", "base_y")), "base_link"
 
     def AddToPlant(self, plant: MultibodyPlant) -> ModelInstanceIndex:
         """The base-level robot from its URDF file; the wheel-level one from

@@ -33,19 +33,15 @@ knowingly).
 
 **What Drake ignores.** Drake's URDF parser warns about, and then ignores, elements mm_drake
 does not use either; at every plant made (a PR2 plant: 34 warnings). They are removed from the
-text Drake parses (:func:`WithoutWhatDrakeIgnores`) and counted, so that a robot's summary says
-in one line what went (``UrdfRobot.removed_elements``); anything else Drake says passes
-through. Removed: joints' ``<safety_controller>`` and ``<calibration>``; the ``friction`` of
-``<dynamics>`` (neither Drake's plant nor eq. 7 has joint friction); a ``<link>``'s ``type``
-attribute (a legacy attribute, e.g. PR2's ``type="laser"``); ``<mechanicalReduction>`` (Drake
-does not support a reduction other than 1 and ignores it); transmissions of other types than
-``SimpleTransmission`` and transmissions of joints that are fixed (Drake skips both).
+text Drake parses and counted (:func:`mm_drake.description.edit.WithoutWhatDrakeIgnores`, which
+lists them), so that a robot's summary says in one line what went
+(``UrdfRobot.removed_elements``, :func:`FormatRemoved`); anything else Drake says passes
+through.
 """
 
 from __future__ import annotations
 
 import math
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -54,6 +50,7 @@ from pydrake.geometry import Box, Capsule, Cylinder, Mesh, Sphere
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.tree import CalcSpatialInertia, SpatialInertia, UnitInertia
 
+from mm_drake.description.edit import ChainBodies, WithInertials
 from mm_drake.dynamics.mass_properties import NonPhysicalInertias
 
 if TYPE_CHECKING:
@@ -65,13 +62,10 @@ __all__ = [
     "InertiaFromGeometry",
     "InertiaRepair",
     "RepairInertias",
-    "WithoutWhatDrakeIgnores",
 ]
 
 #: The policies of ``inertia_repair=`` (see the module docstring); the first is the default.
 INERTIA_REPAIRS = ("point_mass", "geometry", "refuse")
-
-_ENTRIES = ("ixx", "iyy", "izz", "ixy", "ixz", "iyz")
 
 
 @dataclass(frozen=True)
@@ -111,28 +105,6 @@ class InertiaRepair:
 
 
 # ---- inertias ----------------------------------------------------------------------------------
-def _ChainBodies(root: ET.Element) -> tuple[set[str], dict[str, str]]:
-    """(the chain bodies of URDF text: its root link and the child of every joint that is not
-    fixed; for every other link, the chain body it is welded to)."""
-    parent_of, moving_child = {}, set()
-    for joint in root.findall("joint"):
-        parent, child = joint.find("parent"), joint.find("child")
-        if parent is None or child is None:
-            continue
-        parent_of[child.get("link")] = parent.get("link")
-        if joint.get("type") != "fixed":
-            moving_child.add(child.get("link"))
-    links = [link.get("name") for link in root.findall("link")]
-    bodies = {name for name in links if name not in parent_of} | moving_child
-    welded_to = {}
-    for name in links:
-        current = name
-        while current not in bodies and current in parent_of:
-            current = parent_of[current]
-        welded_to[name] = current
-    return bodies, welded_to
-
-
 def _Moments(I: np.ndarray) -> tuple[float, float, float]:
     return tuple(float(m) + 0.0 for m in np.linalg.eigvalsh(0.5 * (I + I.T)))
 
@@ -193,18 +165,6 @@ def InertiaFromGeometry(link: LinkDescription) -> tuple[np.ndarray, np.ndarray] 
     return p_LCm, I
 
 
-def _SetInertial(link_element: ET.Element, p_LCm, I: np.ndarray) -> None:
-    inertial = link_element.find("inertial")
-    for child in inertial.findall("origin"):
-        inertial.remove(child)
-    inertial.insert(0, ET.Element("origin", {
-        "xyz": " ".join(repr(float(v) + 0.0) for v in p_LCm), "rpy": "0 0 0"}))
-    inertia = inertial.find("inertia")
-    values = (I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2])
-    for key, value in zip(_ENTRIES, values):
-        inertia.set(key, repr(float(value) + 0.0))
-
-
 def RepairInertias(text: str, description: UrdfDescription, policy: str,
                    where: str) -> tuple[str, tuple[InertiaRepair, ...]]:
     """(the URDF text with the non-physical inertias of its welded bodies repaired by
@@ -221,8 +181,7 @@ def RepairInertias(text: str, description: UrdfDescription, policy: str,
     problems = NonPhysicalInertias(text, where)
     if not problems:
         return text, ()
-    root = ET.fromstring(text)
-    bodies, welded_to = _ChainBodies(root)
+    bodies, welded_to = ChainBodies(text)
     refused = {}
     for link, problem in problems.items():
         if link in bodies:
@@ -232,14 +191,12 @@ def RepairInertias(text: str, description: UrdfDescription, policy: str,
                              "point mass)")
         elif policy == "refuse":
             refused[link] = problem
-    repairs = []
-    elements = {e.get("name"): e for e in root.findall("link")}
+    repairs, inertials = [], {}
     for link, problem in problems.items():
         if link in refused:
             continue
-        element = elements[link]
         data = description.links[link]
-        mass = float(element.find("inertial/mass").get("value"))
+        mass = data.mass
         file_I = data.I_Cm_L
         method = policy if mass > 0.0 else "point_mass"  # a massless link: inertia 0
         if method == "point_mass":
@@ -251,7 +208,7 @@ def RepairInertias(text: str, description: UrdfDescription, policy: str,
                                  "visual geometry Drake can compute its inertia from")
                 continue
             p_LCm, I = computed
-        _SetInertial(element, p_LCm, I)
+        inertials[link] = (p_LCm, I)
         repairs.append(InertiaRepair(
             link=link, method=method, mass=mass, file_moments=_Moments(file_I),
             moments=_Moments(I), p_LCm=tuple(float(v) for v in p_LCm),
@@ -266,56 +223,12 @@ def RepairInertias(text: str, description: UrdfDescription, policy: str,
         count = f"{len(refused)} links refused" if len(refused) > 1 else "link refused"
         raise ValueError(f"{where}: {count} for a non-physical inertia "
                          f"({', '.join(refused)}): " + "; ".join(parts) + hint)
-    return ET.tostring(root, encoding="unicode"), tuple(repairs)
-
-
-# ---- what Drake's parser ignores ----------------------------------------------------------------
-def WithoutWhatDrakeIgnores(text: str) -> tuple[str, dict[str, int]]:
-    """(the URDF text without the elements and attributes Drake's parser ignores with a warning,
-    how many of each kind went); see the module docstring. The keys of the counts are plain
-    words (``"<mechanicalReduction>"``, ...); kinds not found are left out."""
-    root = ET.fromstring(text)
-    removed: dict[str, int] = {}
-
-    def Count(what, k=1):
-        if k:
-            removed[what] = removed.get(what, 0) + k
-
-    fixed = set()
-    for joint in root.findall("joint"):
-        if joint.get("type") == "fixed":
-            fixed.add(joint.get("name"))
-        for tag in ("safety_controller", "calibration"):
-            for child in joint.findall(tag):
-                joint.remove(child)
-                Count(f"<{tag}>")
-        for dynamics in joint.findall("dynamics"):
-            if dynamics.attrib.pop("friction", None) is not None:
-                Count("joint friction")
-    for link in root.findall("link"):
-        if link.attrib.pop("type", None) is not None:
-            Count("link 'type' attributes")
-    for transmission in root.findall("transmission"):
-        kind = transmission.find("type")
-        kind = (kind.text or "") if kind is not None else transmission.get("type", "")
-        if "SimpleTransmission" not in kind:
-            root.remove(transmission)
-            Count("transmissions not of type SimpleTransmission")
-            continue
-        joints = {j.get("name") for j in transmission.findall("joint")}
-        if joints and joints <= fixed:
-            root.remove(transmission)
-            Count("transmissions of fixed joints")
-            continue
-        for holder in (transmission, *transmission.findall("actuator")):
-            for child in holder.findall("mechanicalReduction"):
-                holder.remove(child)
-                Count("<mechanicalReduction>")
-    return ET.tostring(root, encoding="unicode"), removed
+    return WithInertials(text, inertials), tuple(repairs)
 
 
 def FormatRemoved(removed: dict[str, int]) -> str:
-    """One line: what :func:`WithoutWhatDrakeIgnores` removed (``"nothing"`` if nothing)."""
+    """One line: what :func:`~mm_drake.description.edit.WithoutWhatDrakeIgnores` removed
+    (``"nothing"`` if nothing)."""
     if not removed:
         return "nothing"
     return ", ".join(f"{count} {what}" for what, count in removed.items())
