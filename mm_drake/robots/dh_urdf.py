@@ -73,7 +73,6 @@ import math
 import numbers
 import os
 import textwrap
-import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -82,6 +81,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
+from mm_drake.description.elements import Comment, DocumentText, Element, SubElement, XmlElement
 from mm_drake.description.tree import JointLimits
 from mm_drake.dynamics.mass_properties import (
     INERTIA_RELATIVE_TOLERANCE,
@@ -465,9 +465,9 @@ def _Numbers(values) -> str:
     return " ".join(_Number(v) for v in values)
 
 
-def _OriginElement(X: RigidTransform) -> ET.Element:
+def _OriginElement(X: RigidTransform) -> XmlElement:
     rpy = RollPitchYaw(X.rotation()).vector()
-    return ET.Element("origin", {"xyz": _Numbers(X.translation()), "rpy": _Numbers(rpy)})
+    return Element("origin", {"xyz": _Numbers(X.translation()), "rpy": _Numbers(rpy)})
 
 
 def _CommentText(text: str) -> str:
@@ -477,10 +477,10 @@ def _CommentText(text: str) -> str:
     return text
 
 
-def _Material(kind) -> ET.Element:
+def _Material(kind) -> XmlElement:
     name, rgba = _COLORS[kind]
-    material = ET.Element("material", {"name": name})
-    ET.SubElement(material, "color", {"rgba": rgba})
+    material = Element("material", {"name": name})
+    SubElement(material, "color", {"rgba": rgba})
     return material
 
 
@@ -488,10 +488,10 @@ def _Shape(X, shape, attributes, name, color, collision):
     """A <visual> (and a <collision>) of one shape at X in the link frame."""
     out = []
     for kind in ("visual", "collision") if collision else ("visual",):
-        element = ET.Element(kind, {"name": f"{name}" if kind == "visual" else f"{name}_c"})
+        element = Element(kind, {"name": f"{name}" if kind == "visual" else f"{name}_c"})
         element.append(_OriginElement(X))
-        geometry = ET.SubElement(element, "geometry")
-        ET.SubElement(geometry, shape, attributes)
+        geometry = SubElement(element, "geometry")
+        SubElement(geometry, shape, attributes)
         if kind == "visual":
             element.append(_Material(color))
         out.append(element)
@@ -530,24 +530,24 @@ def _InertiaBox(link, mass: LinkMassProperties, X_LF: RigidTransform, radius, co
                   f"{link}_inertia_box", "inertia", collision)
 
 
-def _Inertial(mass: LinkMassProperties, X_LF: RigidTransform) -> ET.Element:
+def _Inertial(mass: LinkMassProperties, X_LF: RigidTransform) -> XmlElement:
     """<inertial> in the link frame L of mass properties given in DH frame F."""
     R = X_LF.rotation().matrix()
     p = X_LF.translation() + R @ np.array(mass.r)
     I = R @ mass.I_matrix @ R.T
     I = 0.5 * (I + I.T)
-    inertial = ET.Element("inertial")
-    inertial.append(ET.Element("origin", {"xyz": _Numbers(p), "rpy": "0 0 0"}))
-    ET.SubElement(inertial, "mass", {"value": _Number(mass.m)})
-    ET.SubElement(inertial, "inertia", {
+    inertial = Element("inertial")
+    inertial.append(Element("origin", {"xyz": _Numbers(p), "rpy": "0 0 0"}))
+    SubElement(inertial, "mass", {"value": _Number(mass.m)})
+    SubElement(inertial, "inertia", {
         "ixx": _Number(I[0, 0]), "ixy": _Number(I[0, 1]), "ixz": _Number(I[0, 2]),
         "iyy": _Number(I[1, 1]), "iyz": _Number(I[1, 2]), "izz": _Number(I[2, 2])})
     return inertial
 
 
-def _MassComment(index, joint_name, mass) -> ET.Element:
+def _MassComment(index, joint_name, mass) -> XmlElement:
     if mass.IsMassless():
-        return ET.Comment(f" DH link {index} (joint {joint_name!r}): massless ")
+        return Comment(f" DH link {index} (joint {joint_name!r}): massless ")
     I = mass.I_matrix
     moments = [I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[1, 2], I[0, 2]]
     text = (f"DH link {index} (joint {joint_name!r}) as given, in DH frame {{{index}}}: "
@@ -556,7 +556,7 @@ def _MassComment(index, joint_name, mass) -> ET.Element:
             f"({', '.join(_Number(v) for v in moments)}) kg m^2; written below in the link's "
             "frame.")
     lines = textwrap.wrap(text, width=88)
-    return ET.Comment(_CommentText(" " + "\n       ".join(lines) + " "))
+    return Comment(_CommentText(" " + "\n       ".join(lines) + " "))
 
 
 def _Header(chain, name, root, end_effector) -> str:
@@ -666,12 +666,12 @@ def WriteUrdfFromDH(chain: SerialChain | MobileManipulatorModel, links: Sequence
     for i in range(_BASE_JOINTS, n):
         X_LF[i] = parts[i][1]
 
-    robot = ET.Element("robot", {"name": name})
-    robot.append(ET.Comment(_Header(chain, name, urdf_links[0], end_effector)))
+    robot = Element("robot", {"name": name})
+    robot.append(Comment(_Header(chain, name, urdf_links[0], end_effector)))
 
     def Link(i):  # 0-based DH index i >= 2
         link_name = urdf_links[i - (_BASE_JOINTS - 1)]
-        element = ET.Element("link", {"name": link_name})
+        element = Element("link", {"name": link_name})
         mass = masses[i]
         element.append(_MassComment(i + 1, joint_names[i], mass))
         if not mass.IsMassless():
@@ -718,30 +718,29 @@ def WriteUrdfFromDH(chain: SerialChain | MobileManipulatorModel, links: Sequence
             kind = "prismatic"
         else:
             kind = "continuous" if lim.lower is None else "revolute"
-        joint = ET.SubElement(robot, "joint", {"name": jname, "type": kind})
-        ET.SubElement(joint, "parent", {"link": parent})
-        ET.SubElement(joint, "child", {"link": link_name})
+        joint = SubElement(robot, "joint", {"name": jname, "type": kind})
+        SubElement(joint, "parent", {"link": parent})
+        SubElement(joint, "child", {"link": link_name})
         joint.append(_OriginElement(X_LF[i - 1].multiply(parts[i][0])))
-        ET.SubElement(joint, "axis", {"xyz": "0 0 1"})
+        SubElement(joint, "axis", {"xyz": "0 0 1"})
         attributes = {}
         if lim.lower is not None:
             attributes.update(lower=_Number(lim.lower), upper=_Number(lim.upper))
         attributes.update(effort=_Number(lim.effort), velocity=_Number(lim.velocity))
-        ET.SubElement(joint, "limit", attributes)
+        SubElement(joint, "limit", attributes)
         parent = link_name
-    tip = ET.SubElement(robot, "link", {"name": end_effector})
-    tip.append(ET.Comment(" the end-effector frame E: massless "))
+    tip = SubElement(robot, "link", {"name": end_effector})
+    tip.append(Comment(" the end-effector frame E: massless "))
     if geometry is not None:
         for shape in _Shape(RigidTransform(), "sphere", {"radius": _Short(radius)},
                             f"{end_effector}_marker", "tip", False):
             tip.append(shape)
-    joint = ET.SubElement(robot, "joint", {"name": f"{end_effector}_joint", "type": "fixed"})
-    ET.SubElement(joint, "parent", {"link": parent})
-    ET.SubElement(joint, "child", {"link": end_effector})
+    joint = SubElement(robot, "joint", {"name": f"{end_effector}_joint", "type": "fixed"})
+    SubElement(joint, "parent", {"link": parent})
+    SubElement(joint, "child", {"link": end_effector})
     joint.append(_OriginElement(X_LF[n - 1].multiply(X_nE)))
 
-    ET.indent(robot, "  ")
-    text = '<?xml version="1.0"?>\n' + ET.tostring(robot, encoding="unicode") + "\n"
+    text = DocumentText(robot)
     # The same checks every URDF gets before Drake reads it (a guard on the arithmetic above).
     ValidateUrdfStringMassProperties(text, f"the URDF written for {name!r}")
     if path is not None:

@@ -29,20 +29,17 @@ Details:
 
 from __future__ import annotations
 
-import copy
 import hashlib
 import os
 import tempfile
-import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 from pydrake.math import RigidTransform, RollPitchYaw
 
-from mm_drake.description.elements import ParseUrdfXml
+from mm_drake.description.merge import MountedText
 from mm_drake.description.packages import ResolveUrdfPath
 from mm_drake.description.read import ReadUrdfDescription
-from mm_drake.description.tree import UrdfDescription
 from mm_drake.validation import FiniteVector
 
 __all__ = ["MOUNTED_FOLDER", "MountArm"]
@@ -56,66 +53,6 @@ def _Resolve(what: str, urdf, package_paths) -> Path:
         return ResolveUrdfPath(urdf, package_paths)
     except ValueError as err:
         raise ValueError(f"MountArm: {what}: {err}") from None
-
-
-def _FormatNumbers(values) -> str:
-    return " ".join(repr(float(v) + 0.0) for v in values)
-
-
-def _Rename(element: ET.Element, links: dict, joints: dict, others: dict) -> None:
-    """Applies the arm's renaming (old name -> prefixed) to one top-level element and to every
-    reference inside it."""
-    tag = element.tag
-    if tag == "link":
-        element.set("name", links[element.get("name")])
-    elif tag == "joint" or tag.endswith(":joint"):
-        element.set("name", joints[element.get("name")])
-    elif tag == "transmission" and element.get("name"):
-        element.set("name", others[element.get("name")])
-    for child in element.iter():
-        if child.get("link") in links:  # <parent>, <child>, drake:member, ...
-            child.set("link", links[child.get("link")])
-        if child.tag == "mimic" and child.get("joint") in joints:
-            child.set("joint", joints[child.get("joint")])
-        if tag == "transmission" and child is not element:
-            if child.tag == "joint" and child.get("name") in joints:
-                child.set("name", joints[child.get("name")])
-            elif child.tag == "actuator" and child.get("name") in others:
-                child.set("name", others[child.get("name")])
-        reference = child.get("reference")
-        if reference in links:
-            child.set("reference", links[reference])
-        elif reference in joints:
-            child.set("reference", joints[reference])
-
-
-def _Filenames(element: ET.Element, base_directory: Path) -> None:
-    """Relative mesh and texture paths as file:// URIs of absolute paths."""
-    for child in element.iter():
-        if child.tag in ("mesh", "texture") and child.get("filename"):
-            name = child.get("filename")
-            if "://" in name:
-                continue
-            path = Path(name)
-            path = path if path.is_absolute() else (base_directory / path).resolve()
-            child.set("filename", "file://" + str(path))
-
-
-def _Material(element: ET.Element) -> tuple:
-    """A global material's content, to compare two of the same name."""
-    return tuple((c.tag, tuple(sorted(c.attrib.items()))) for c in element)
-
-
-def _Header(arm: UrdfDescription, base: UrdfDescription, parent_link, xyz, rpy, prefix,
-            arm_roots) -> ET.Comment:
-    text = f"""
-  {arm.name} mounted on {base.name}: written by mm_drake (robots.mount.MountArm).
-  Base: {base.path} (root link {base.root_link!r}).
-  Arm: {arm.path} (root link {arm.root_link!r}), names prefixed {prefix!r}.
-  Mount: {', '.join(arm_roots)} fixed to {parent_link!r} at xyz = ({_FormatNumbers(xyz)}) m,
-  rpy = ({_FormatNumbers(rpy)}) rad.
-"""
-    return ET.Comment(text.replace("--", "- -"))
 
 
 def MountArm(arm_urdf: str | os.PathLike[str], base_urdf: str | os.PathLike[str], *,
@@ -156,88 +93,14 @@ def MountArm(arm_urdf: str | os.PathLike[str], base_urdf: str | os.PathLike[str]
         raise ValueError(f"MountArm: prefix must be a string; got {prefix!r}")
     X_PA = RigidTransform(RollPitchYaw(rpy), xyz)
 
-    arm_tree = ParseUrdfXml(arm.source.encode("utf-8"), str(arm.path))
-    base_tree = ParseUrdfXml(base.source.encode("utf-8"), str(base.path))
-    # The arm's names, prefixed; its world link dropped.
-    world = arm.root_link == "world"
-    links = {n: prefix + n for n in arm.links if not (world and n == "world")}
-    joints = {n: prefix + n for n in arm.joints}
-    others = {}
-    for element in arm_tree.findall("transmission"):
-        if element.get("name"):
-            others[element.get("name")] = prefix + element.get("name")
-        for actuator in element.findall("actuator"):
-            if actuator.get("name"):
-                others[actuator.get("name")] = prefix + actuator.get("name")
-    clashes = sorted(set(links.values()) & set(base.links)) + \
-        sorted(set(joints.values()) & set(base.joints))
-    if clashes:
-        raise ValueError(f"MountArm: the arm {arm.path} and the base {base.path} both name "
-                         f"{clashes}; pass prefix= (e.g. prefix='arm_') to rename the arm's")
-    mount_name = f"{prefix}{arm.root_link}_mount_joint"
-    if mount_name in base.joints or mount_name in joints.values():
-        raise ValueError(f"MountArm: the mounting joint's name {mount_name!r} is taken; pass "
-                         "another prefix=")
-
-    robot = ET.Element("robot", {"name": name or f"{arm.name}_on_{base.name}"})
-    mount_roots = [arm.root_link] if not world else \
-        [j.child for j in arm.ChildJoints("world")]
-    robot.append(_Header(arm, base, parent_link, xyz, rpy, prefix,
-                         [prefix + r for r in mount_roots]))
-    base_materials = {}
-    for element in base_tree:
-        element = copy.deepcopy(element)
-        _Filenames(element, base.base_directory)
-        if element.tag == "material" and element.get("name"):
-            base_materials[element.get("name")] = _Material(element)
-        robot.append(element)
-    materials = {}
-    for element in arm_tree.findall("material"):
-        material = element.get("name")
-        if material in base_materials and base_materials[material] != _Material(element):
-            materials[material] = f"{prefix or arm.name + '_'}{material}"
-    for element in arm_tree:
-        element = copy.deepcopy(element)
-        tag = element.tag
-        if tag == "link" and world and element.get("name") == "world":
-            continue
-        if tag == "material" and element.get("name") in base_materials and \
-                element.get("name") not in materials:
-            continue  # the same material as the base's: kept once
-        if tag == "joint" and world and element.find("parent") is not None and \
-                element.find("parent").get("link") == "world":
-            joint = arm.joints[element.get("name")]
-            if joint.type != "fixed":
-                raise ValueError(f"MountArm: the arm {arm.path} hangs {joint.name!r} "
-                                 f"({joint.type}) from its 'world' link; only a fixed joint "
-                                 "there can be mounted")
-            X_PJ = X_PA.multiply(joint.X_PJ)
-            for origin in element.findall("origin"):
-                element.remove(origin)
-            element.insert(0, ET.Element("origin", {
-                "xyz": _FormatNumbers(X_PJ.translation()),
-                "rpy": _FormatNumbers(RollPitchYaw(X_PJ.rotation()).vector())}))
-        _Rename(element, links, joints, others)  # "world" is no name of the arm's any more
-        if tag == "joint" and world and element.find("parent").get("link") == "world":
-            element.find("parent").set("link", parent_link)
-        for child in element.iter():
-            if child.tag == "material" and child.get("name") in materials:
-                child.set("name", materials[child.get("name")])
-        _Filenames(element, arm.base_directory)
-        robot.append(element)
-    if not world:
-        joint = ET.SubElement(robot, "joint", {"name": mount_name, "type": "fixed"})
-        ET.SubElement(joint, "origin", {"xyz": _FormatNumbers(xyz), "rpy": _FormatNumbers(rpy)})
-        ET.SubElement(joint, "parent", {"link": parent_link})
-        ET.SubElement(joint, "child", {"link": links[arm.root_link]})
-    ET.indent(robot, space="  ")
-    text = '<?xml version="1.0"?>\n' + ET.tostring(robot, encoding="unicode") + "\n"
+    text = MountedText(arm, base, parent_link, X_PA, xyz, rpy, prefix, name)
 
     if out is None:
         from mm_drake.codegen.compiled import CacheFolder
 
         digest = hashlib.sha256(text.encode("utf-8")).hexdigest()[:16]
-        path = CacheFolder(MOUNTED_FOLDER) / f"{robot.get('name')}-{digest}.urdf"
+        robot_name = name or f"{arm.name}_on_{base.name}"
+        path = CacheFolder(MOUNTED_FOLDER) / f"{robot_name}-{digest}.urdf"
     else:
         path = Path(out).expanduser()
         if path.is_dir():
