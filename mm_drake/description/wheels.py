@@ -2,8 +2,9 @@
 split out of a lumped base body.
 
 **Reading.** :func:`WheelJoint` is the one check of a joint named as a wheel's (a revolute or
-continuous joint of the description); :func:`ReadDifferentialDriveWheels` reads radius, track
-and reference offset of a differential drive from its two wheel joints.
+continuous joint of the description), :func:`IsWheelJoint` tells a joint that looks like a
+wheel's (round collision geometry about its axis); :func:`ReadDifferentialDriveWheels` reads
+radius, track and reference offset of a differential drive from its two wheel joints.
 
 **Splitting.** A base-level description (the paper's Pioneer 3-DX) lumps the wheels into the
 base body: the wheel angles are no coordinates and the wheels' spin inertia is not in D(q). The
@@ -54,6 +55,7 @@ if TYPE_CHECKING:
 __all__ = [
     "CollisionSphere",
     "DifferentialDriveWheels",
+    "IsWheelJoint",
     "ReadDifferentialDriveWheels",
     "SplitWheels",
     "WheelJoint",
@@ -116,6 +118,22 @@ class DifferentialDriveWheels:
     axis_signs: tuple[float, float] = (1.0, 1.0)
 
 
+
+
+def IsWheelJoint(description: UrdfDescription, joint: JointDescription) -> bool:
+    """Whether ``joint`` looks like a wheel's: a revolute or continuous joint whose child has a
+    sphere, or a cylinder along the joint's axis, as collision geometry."""
+    if joint.type not in WHEEL_JOINT_TYPES:
+        return False
+    axis_J = np.array(joint.unit_axis)
+    for geometry in description.links[joint.child].collisions:
+        if geometry.kind == "sphere":
+            return True
+        if geometry.kind == "cylinder":
+            z_G = geometry.X_LG.rotation().matrix()[:, 2]
+            if np.linalg.norm(np.cross(z_G, axis_J)) <= WHEEL_TOLERANCE:
+                return True
+    return False
 
 
 def _PoseInRoot(description, joint) -> RigidTransform:

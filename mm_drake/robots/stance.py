@@ -36,6 +36,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from mm_drake.description.tree import JointPoseInRoot
+from mm_drake.description.wheels import WHEEL_JOINT_TYPES, IsWheelJoint
 
 if TYPE_CHECKING:
     from collections.abc import Collection
@@ -189,22 +190,6 @@ def BaseSupport(robot: UrdfRobot, q: np.ndarray | None = None) -> SupportPolygon
                           degenerate, q)
 
 
-def _IsWheel(description, joint, axis_R) -> bool:
-    """A revolute or continuous joint whose child has a sphere, or a cylinder along the joint's
-    axis, as collision geometry."""
-    if joint.type not in ("revolute", "continuous"):
-        return False
-    axis_J = np.array(joint.unit_axis)
-    for geometry in description.links[joint.child].collisions:
-        if geometry.kind == "sphere":
-            return True
-        if geometry.kind == "cylinder":
-            z_G = geometry.X_LG.rotation().matrix()[:, 2]
-            if np.linalg.norm(np.cross(z_G, axis_J)) <= _AXIS_TOLERANCE:
-                return True
-    return False
-
-
 def WheelsOffTheAxle(description: UrdfDescription, wheel_joints: Collection[str] = (),
                      on_path: Collection[str] = ()) -> dict[str, tuple[float, float, float]]:
     """The wheel joints hanging from the base (through fixed joints, off the chain) whose axis
@@ -214,7 +199,7 @@ def WheelsOffTheAxle(description: UrdfDescription, wheel_joints: Collection[str]
     more than two, or two that are not coaxial."""
     found = {}
     for joint in description.joints.values():
-        if joint.name in on_path or joint.type not in ("revolute", "continuous"):
+        if joint.name in on_path or joint.type not in WHEEL_JOINT_TYPES:
             continue
         X_RJ, _ = JointPoseInRoot(description, joint)
         if X_RJ is None:
@@ -222,7 +207,7 @@ def WheelsOffTheAxle(description: UrdfDescription, wheel_joints: Collection[str]
         axis_R = X_RJ.rotation().matrix() @ np.array(joint.unit_axis)
         if abs(axis_R[0]) > _AXIS_TOLERANCE or abs(axis_R[2]) > _AXIS_TOLERANCE:
             continue
-        if _IsWheel(description, joint, axis_R):
+        if IsWheelJoint(description, joint):
             found[joint.name] = X_RJ.translation()
     driven = [found[w] for w in wheel_joints if w in found]
     if driven:
