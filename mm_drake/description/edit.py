@@ -18,7 +18,9 @@ description, in one place.
   and ignores it); transmissions of other types than ``SimpleTransmission`` and transmissions of
   joints that are fixed (Drake skips both).
 
-Each takes and returns text, so that what went into a plant can be read and compared.
+The edits take URDF text (or a description) and return new text (``WithFixedFrame``: a new
+description), never changing their input, so that what went into a plant can be read and
+compared.
 """
 
 from __future__ import annotations
