@@ -28,7 +28,7 @@ The wheel level (``PioneerCyton5Dof(wheel_level=True)``, :mod:`mm_drake.wheels`)
 driven wheels' angles, q = (x, y, φ, θ4, θ5, θ_L, θ_R), η = (θ̇_L, θ̇_R, θ̇4, θ̇5), τ = (the
 wheel motor torques, the arm torques), k = 3. The URDF lumps the wheels into the 9 kg body;
 the wheel-level description is that file with the two driven wheels split out of the body
-(:func:`mm_drake.wheels.parts.SplitWheels`: the body without them plus them welded is the
+(:func:`mm_drake.description.wheels.SplitWheels`: the body without them plus them welded is the
 file's body, so the base-level model is unchanged) and the caster given a collision sphere.
 The wheel data (:data:`PIONEER_WHEELS`):
 
@@ -56,6 +56,13 @@ from typing import TYPE_CHECKING
 
 from pydrake.math import RigidTransform, RotationMatrix
 
+from mm_drake.description.edit import WithoutElements, WithWeldedSphere
+from mm_drake.description.wheels import (
+    CollisionSphere,
+    DifferentialDriveWheels,
+    SplitWheels,
+    WheelPart,
+)
 from mm_drake.dynamics.mass_properties import (
     ValidateParsedMasses,
     ValidateUrdfStringMassProperties,
@@ -64,16 +71,14 @@ from mm_drake.kinematics.bases import DifferentialDriveBase
 from mm_drake.kinematics.chain import MODIFIED, STANDARD, SerialChain
 from mm_drake.kinematics.model import MobileManipulatorModel
 from mm_drake.robots.robot import Robot
-from mm_drake.robots.urdf_description import DifferentialDriveWheels
 from mm_drake.wheels.base import ActuatedJointsInputMatrix, DifferentialDriveWheelBase
-from mm_drake.wheels.parts import CollisionSphere, SplitWheels, WheelPart
 
 if TYPE_CHECKING:
     from pydrake.multibody.plant import MultibodyPlant
     from pydrake.multibody.tree import ModelInstanceIndex
 
+    from mm_drake.description.tree import UrdfDescription
     from mm_drake.kinematics.tasks import TaskPosture
-    from mm_drake.robots.urdf_description import UrdfDescription
 
 __all__ = [
     "PAPER_TABLE_1",
@@ -149,8 +154,6 @@ def PioneerWheelLevelUrdf(payload: float = 0.0) -> str:
     out of ``base_link`` and the caster's collision sphere (see the module docstring); with
     ``payload`` > 0 [kg], a uniform sphere of that mass (radius 0.03 m) held at the end
     effector (a link ``payload`` welded to ``end_effector``)."""
-    import xml.etree.ElementTree as ET
-
     text = SplitWheels(PIONEER_CYTON_5DOF_URDF.read_text(), "base_link", PIONEER_WHEELS,
                        spheres=(PIONEER_CASTER,), remove_visuals=_LUMPED_WHEEL_VISUALS)
     if isinstance(payload, bool) or not isinstance(payload, (int, float)) or \
@@ -158,22 +161,8 @@ def PioneerWheelLevelUrdf(payload: float = 0.0) -> str:
         raise ValueError(f"payload must be a mass >= 0 kg; got {payload!r}")
     if payload == 0.0:
         return text
-    root = ET.fromstring(text)
-    link = ET.SubElement(root, "link", {"name": "payload"})
-    inertial = ET.SubElement(link, "inertial")
-    ET.SubElement(inertial, "origin", {"xyz": "0 0 0", "rpy": "0 0 0"})
-    ET.SubElement(inertial, "mass", {"value": repr(float(payload))})
-    moment = repr(0.4 * payload * PAYLOAD_RADIUS**2)
-    ET.SubElement(inertial, "inertia", {"ixx": moment, "ixy": "0", "ixz": "0", "iyy": moment,
-                                        "iyz": "0", "izz": moment})
-    visual = ET.SubElement(link, "visual", {"name": "payload"})
-    geometry = ET.SubElement(visual, "geometry")
-    ET.SubElement(geometry, "sphere", {"radius": repr(PAYLOAD_RADIUS)})
-    joint = ET.SubElement(root, "joint", {"name": "payload_weld", "type": "fixed"})
-    ET.SubElement(joint, "parent", {"link": PIONEER_CYTON_5DOF_END_EFFECTOR})
-    ET.SubElement(joint, "child", {"link": "payload"})
-    ET.SubElement(joint, "origin", {"xyz": "0 0 0", "rpy": "0 0 0"})
-    return ET.tostring(root, encoding="unicode")
+    return WithWeldedSphere(text, PIONEER_CYTON_5DOF_END_EFFECTOR, "payload", "payload_weld",
+                            payload, PAYLOAD_RADIUS)
 
 
 def _X_W0() -> RigidTransform:
@@ -284,7 +273,7 @@ class PioneerCyton5Dof(Robot):
         if not self._wheel_level:
             return super().Description()
         from mm_drake.codegen import Cached
-        from mm_drake.robots.urdf_description import UrdfDescriptionFromString
+        from mm_drake.description.read import UrdfDescriptionFromString
 
         return Cached(self, "wheel_level_description", lambda: UrdfDescriptionFromString(
             self.wheel_level_urdf, base_directory=PIONEER_CYTON_5DOF_URDF.parent,
@@ -296,16 +285,8 @@ class PioneerCyton5Dof(Robot):
         ``base_link`` is the root (a free body in a plant)."""
         if not self._wheel_level:
             return super().FreeBaseDescription()
-        import xml.etree.ElementTree as ET
-
-        root = ET.fromstring(self.wheel_level_urdf)
-        for joint in list(root.findall("joint")):
-            if joint.get("name") in PIONEER_CYTON_5DOF_JOINT_NAMES[:3]:
-                root.remove(joint)
-        for link in list(root.findall("link")):
-            if link.get("name") in ("world", "base_x", "base_y"):
-                root.remove(link)
-        return ET.tostring(root, encoding="unicode"), "base_link"
+        return WithoutElements(self.wheel_level_urdf, joints=PIONEER_CYTON_5DOF_JOINT_NAMES[:3],
+                               links=("world", "base_x", "base_y")), "base_link"
 
     def AddToPlant(self, plant: MultibodyPlant) -> ModelInstanceIndex:
         """The base-level robot from its URDF file; the wheel-level one from
