@@ -134,7 +134,7 @@ _EXPORTS = {
     "BasePlacementMap": "mm_drake.analysis.placement",
     "SaveAnimationHtml": "mm_drake.analysis.visualization",
     # wheels, actuator limits, the contact twin
-    "DifferentialDriveWheelBase": "mm_drake.wheels.base",
+    "DifferentialDriveWheelBase": "mm_drake.kinematics.wheel_base",
     "ActuatorLimits": "mm_drake.dynamics.limits",
     "LimitReport": "mm_drake.robots.limits",
     "LimitError": "mm_drake.robots.limits",

@@ -1,5 +1,6 @@
-"""The wheel-level model (mm_drake.wheels): the wheel angles as coordinates, the wheel motors as
-actuators, one rolling constraint per wheel; and its agreement with the base-level model.
+"""The wheel-level model (mm_drake.kinematics.wheel_base): the wheel angles as coordinates, the
+wheel motors as actuators, one rolling constraint per wheel; and its agreement with the base-level
+model.
 
 Independent references: the base-level model of the same robot (its S, D, τ of eq. 9, λ), the
 kinetic energy of a wheel spinning about a horizontal axle (½ J θ̇², no coupling with the yaw),
@@ -19,10 +20,10 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import LogVectorOutput
 
 from mm_drake.kinematics.bases import DifferentialDriveBase
+from mm_drake.kinematics.wheel_base import ActuatedJointsInputMatrix, DifferentialDriveWheelBase
 from mm_drake.robots import FromUrdf, PioneerCyton5Dof, Tiago
 from mm_drake.systems.closed_loop import GuardAgainstStaleCaches
 from mm_drake.systems.plant import MobileManipulatorPlant
-from mm_drake.wheels.base import ActuatedJointsInputMatrix, DifferentialDriveWheelBase
 
 RNG_SEED = 11
 
@@ -304,7 +305,7 @@ def test_wheel_level_closed_loop_moves_as_the_base_level_one(pioneer_pair):
 
 
 def test_velocity_basis_base_rejects_a_singular_basis():
-    from mm_drake.wheels.base import VelocityBasisBase
+    from mm_drake.kinematics.wheel_base import VelocityBasisBase
 
     base = DifferentialDriveWheelBase(0.1, 0.4)
     with pytest.raises(ValueError, match="invertible 2 x 2"):

@@ -49,8 +49,8 @@ if TYPE_CHECKING:
     import numpy.typing as npt
 
     from mm_drake.dynamics.limits import ActuatorLimits
+    from mm_drake.kinematics.wheel_base import DifferentialDriveWheelBase
     from mm_drake.robots.robot import Robot
-    from mm_drake.wheels.base import DifferentialDriveWheelBase
 
 __all__ = ["BREAK_THRESHOLD_PERCENT", "ComparePhysics", "LIFT_OFF_FRACTION", "Odometry",
            "PhysicsComparison", "SLIP_THRESHOLD", "TIP_ANGLE"]

@@ -77,12 +77,12 @@ from pydrake.multibody.plant import (
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from mm_drake.description.edit import ContactText, JointChildLinks
+from mm_drake.kinematics.wheel_base import DifferentialDriveWheelBase
 from mm_drake.robots.meshes import MeshcatVisualUrdf
 from mm_drake.robots.robot import Robot
 from mm_drake.scene.collision import RobotCollisionGeometry
 from mm_drake.scene.scene import Scene
 from mm_drake.validation import NonNegative, Positive
-from mm_drake.wheels.base import DifferentialDriveWheelBase
 
 if TYPE_CHECKING:
     import numpy.typing as npt

@@ -1,9 +1,9 @@
 """The model the task-space law runs on, and the law's acceleration and errors at the robot's
 own actuator velocities.
 
-A wheel-level base (``mm_drake.wheels``) drives its wheels, but the law of eqs. 10-11 resolves
-its redundancy in the base's (v, φ̇) (a ``ControlVelocityBasis``): the law then runs on
-:func:`ControlModel`, the same robot with its base's actuator velocities in that basis, and
+A wheel-level base (``mm_drake.kinematics.wheel_base``) drives its wheels, but the law of
+eqs. 10-11 resolves its redundancy in the base's (v, φ̇) (a ``ControlVelocityBasis``): the law then
+runs on :func:`ControlModel`, the same robot with its base's actuator velocities in that basis, and
 :func:`LawAcceleration` / :func:`LawErrors` convert η to the law's velocities and its
 acceleration back, so that every controller (the analytic one, the sampled one, the QP) gives
 and takes the robot's own η.
@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 
 from mm_drake.codegen import Cached
 from mm_drake.kinematics.model import MobileManipulatorModel
-from mm_drake.wheels.base import VelocityBasisBase
+from mm_drake.kinematics.wheel_base import VelocityBasisBase
 
 if TYPE_CHECKING:
     from mm_drake.control.task_space import TaskSpaceLaw

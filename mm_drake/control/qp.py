@@ -166,7 +166,7 @@ class FrictionBudget:
         """``"wheels"`` (a wheel-level differential drive: λ = (lateral, traction left,
         traction right)) or ``"base"`` (a base-level one: λ its lateral force, τ_v its
         traction) for ``model``; any other base is refused (ValueError)."""
-        from mm_drake.wheels.base import DifferentialDriveWheelBase
+        from mm_drake.kinematics.wheel_base import DifferentialDriveWheelBase
 
         k = model.num_constraints()
         if isinstance(model.base, DifferentialDriveWheelBase):

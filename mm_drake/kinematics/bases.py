@@ -119,7 +119,7 @@ class WheeledBase(ABC):
         measures the base's motion in, η_b = N_b η̃_b (N_b constant and invertible, m_b × m_b
         rows; ``names`` of η̃_b). None: η_b itself. A wheel-level base says (v, φ̇), so that
         the control law's minimum-norm solutions, manipulability and thresholds are the
-        base-level model's (see ``mm_drake.wheels.base``)."""
+        base-level model's (see ``mm_drake.kinematics.wheel_base``)."""
         return None
 
     def description(self) -> str:

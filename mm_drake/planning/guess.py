@@ -64,7 +64,7 @@ def _WrapAngle(angle):
 
 def _IsDifferentialDrive(model):
     from mm_drake.kinematics.bases import DifferentialDriveBase
-    from mm_drake.wheels.base import DifferentialDriveWheelBase
+    from mm_drake.kinematics.wheel_base import DifferentialDriveWheelBase
 
     return isinstance(model.base, (DifferentialDriveBase, DifferentialDriveWheelBase))
 

@@ -82,6 +82,7 @@ from mm_drake.kinematics.bases import (
 )
 from mm_drake.kinematics.joint_chain import PlanarBaseJoints
 from mm_drake.kinematics.model import MobileManipulatorModel
+from mm_drake.kinematics.wheel_base import ActuatedJointsInputMatrix, DifferentialDriveWheelBase
 from mm_drake.robots.meshes import MeshcatVisualUrdf
 from mm_drake.robots.repairs import (
     INERTIA_REPAIRS,
@@ -91,7 +92,6 @@ from mm_drake.robots.repairs import (
 from mm_drake.robots.robot import Robot
 from mm_drake.robots.stance import CONTACT_TOLERANCE
 from mm_drake.robots.urdf_chain import ChainToJointChain
-from mm_drake.wheels.base import ActuatedJointsInputMatrix, DifferentialDriveWheelBase
 
 if TYPE_CHECKING:
     from pydrake.multibody.plant import MultibodyPlant_
@@ -601,8 +601,8 @@ def FromUrdf(path: str | os.PathLike[str], *, base: str | WheeledBase, end_effec
         point_mass_links: links whose rotational inertia is replaced by zero (point masses), for
             files that give a tiny link an inertia no body can have.
         wheel_level: a differential drive with its wheel joints at the wheel level
-            (``mm_drake.wheels``): q gains the wheel angles (named by the wheel joints), η
-            becomes (wheel rates, arm rates), τ (wheel motor torques, arm torques), three
+            (``mm_drake.kinematics.wheel_base``): q gains the wheel angles (named by the wheel
+            joints), η becomes (wheel rates, arm rates), τ (wheel motor torques, arm torques), three
             constraints (no lateral slip, each wheel rolls); the wheel joints move in the plant,
             so their spin inertia is in D(q). Default False: the wheels are welded.
         inertia_repair: what to do with the bodies welded off the chain whose inertia no body

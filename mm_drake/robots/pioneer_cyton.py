@@ -24,9 +24,10 @@ used; :func:`PaperTable1ReadAsModified` is the other reading.) E is frame {5}.
 The same robot for Drake's MultibodyPlant — its masses, inertias and geometry — is
 ``pioneer_cyton_5dof.urdf`` beside this file (the sources of its numbers are in its header).
 
-The wheel level (``PioneerCyton5Dof(wheel_level=True)``, :mod:`mm_drake.wheels`): q gains the
-driven wheels' angles, q = (x, y, φ, θ4, θ5, θ_L, θ_R), η = (θ̇_L, θ̇_R, θ̇4, θ̇5), τ = (the
-wheel motor torques, the arm torques), k = 3. The URDF lumps the wheels into the 9 kg body;
+The wheel level (``PioneerCyton5Dof(wheel_level=True)``,
+:mod:`mm_drake.kinematics.wheel_base`): q gains the driven wheels' angles, q = (x, y, φ, θ4, θ5,
+θ_L, θ_R), η = (θ̇_L, θ̇_R, θ̇4, θ̇5), τ = (the wheel motor torques, the arm torques), k = 3. The
+URDF lumps the wheels into the 9 kg body;
 the wheel-level description is that file with the two driven wheels split out of the body
 (:func:`mm_drake.description.wheels.SplitWheels`: the body without them plus them welded is the
 file's body, so the base-level model is unchanged) and the caster given a collision sphere.
@@ -70,8 +71,8 @@ from mm_drake.dynamics.mass_properties import (
 from mm_drake.kinematics.bases import DifferentialDriveBase
 from mm_drake.kinematics.chain import MODIFIED, STANDARD, SerialChain
 from mm_drake.kinematics.model import MobileManipulatorModel
+from mm_drake.kinematics.wheel_base import ActuatedJointsInputMatrix, DifferentialDriveWheelBase
 from mm_drake.robots.robot import Robot
-from mm_drake.wheels.base import ActuatedJointsInputMatrix, DifferentialDriveWheelBase
 
 if TYPE_CHECKING:
     from pydrake.multibody.plant import MultibodyPlant

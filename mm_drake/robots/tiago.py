@@ -68,9 +68,10 @@ def Tiago(task: str | TaskPosture = "pose_so3", *, angle_snap: float = TIAGO_ANG
         task: the task posture (default ``"pose_so3"``: position and orientation of
             ``arm_tool_link``, the orientation error on SO(3)).
         angle_snap: see the module docstring (0 keeps the file's angles).
-        wheel_level: the wheel-level model (``mm_drake.wheels``): q = (x, y, φ, torso, arm 1-7,
-            wheel_left_joint, wheel_right_joint) (n = 13), η = (the two wheel rates, torso and
-            arm rates) (m = 10), τ = (the wheel motor torques, torso and arm efforts), k = 3.
+        wheel_level: the wheel-level model (``mm_drake.kinematics.wheel_base``): q = (x, y, φ,
+            torso, arm 1-7, wheel_left_joint, wheel_right_joint) (n = 13), η = (the two wheel
+            rates, torso and arm rates) (m = 10), τ = (the wheel motor torques, torso and arm
+            efforts), k = 3.
             The wheels' data come from the file: radius 0.0985 m (their collision cylinders),
             track 0.4044 m (the joints' origins), limits 6 N m and 10.15 rad/s (their
             ``<limit>``).

@@ -22,6 +22,8 @@ from pydrake.symbolic import Expression
 if TYPE_CHECKING:
     from collections.abc import Sequence
 
+    from pydrake.systems.framework import VectorBase_
+
 __all__ = ["ScalarVectors", "VectorsOf"]
 
 
@@ -35,7 +37,7 @@ class ScalarVectors:
 
     scalar_type: type
 
-    def Values(self, vector) -> list:
+    def Values(self, vector: VectorBase_) -> list:
         """A Drake ``BasicVector``'s (or ``VectorBase``'s) entries as a list of scalars."""
         return list(vector.CopyToVector())
 
@@ -53,7 +55,7 @@ class ScalarVectors:
 class _FloatVectors(ScalarVectors):
     scalar_type = float
 
-    def Values(self, vector) -> list:
+    def Values(self, vector: VectorBase_) -> list:
         return vector.value().tolist()
 
     def Finite(self, values: Sequence) -> bool:
