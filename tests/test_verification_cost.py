@@ -203,3 +203,34 @@ def test_the_closed_loop_check_catches_a_plant_unlike_the_controllers_model(pand
 def test_the_closed_loop_check_refuses_another_robots_plant(panda, heavier_link):
     with pytest.raises(ValueError, match="the dynamics were built on another model"):
         V.CheckClosedLoop(panda, duration=SHORT_LOOP, plant_dynamics=heavier_link.MakeDynamics())
+
+
+def test_what_the_verification_knows_of_a_robot_the_robot_declares():
+    """The checks that only the paper's robot has (its closed form, Table 1 in the other DH
+    convention, the Figure 2 start) come from its CheckReference, not from its type: a robot
+    without one gets the generic start and the two checks skipped with their reason."""
+    from mm_drake.analysis import verification as V
+    from mm_drake.robots import PioneerCyton5Dof
+    from mm_drake.robots.robot import CheckReference
+
+    paper = PioneerCyton5Dof()
+    reference = paper.CheckReference()
+    assert reference.paper_closed_form and reference.other_convention().convention == "modified"
+    q0, eta0 = V.ClosedLoopCheckState(paper)
+    assert tuple(q0) == reference.start[0] == (0.90, -0.40, 1.45, 0.25, -0.25)
+    wheel = PioneerCyton5Dof(wheel_level=True)
+    q0, eta0 = V.ClosedLoopCheckState(wheel)
+    assert len(q0) == 7 and len(eta0) == 4  # the wheels at 0, rolling at (v, φ̇)
+
+    class Plain(PioneerCyton5Dof):
+        def CheckReference(self):
+            return CheckReference()
+
+    plain = Plain()
+    names = {r.name: r for r in V.RunKinematicChecks(plain, quick=True)}
+    assert names["symbolic p_WE(q) = the paper robot's closed form"].skipped
+    assert names["standard DH = modified DH (X_WE, J)"].skipped
+    q0, _ = V.ClosedLoopCheckState(plain)
+    lower, upper = plain.position_limits()
+    assert np.all(q0 >= lower) and np.all(q0 <= upper)
+    assert tuple(q0) != reference.start[0]

@@ -275,12 +275,6 @@ def CheckAgainstMultibodyPlant(robot: Robot, num: int = 200, seed: int = 3) -> l
 _NO_CONSTRAINT = "the base has no nonholonomic constraint (k = 0): A(q) has no column"
 
 
-def _IsPaperRobot(robot) -> bool:
-    from mm_drake.robots.pioneer_cyton import PioneerCyton5Dof
-
-    return isinstance(robot, PioneerCyton5Dof)
-
-
 def CheckConstraintAnnihilation(model: MobileManipulatorModel, num: int = 500,
                                 seed: int = 4) -> list[CheckResult]:
     """Aᵀ S = 0 (eq. 3) and S has full column rank m (smallest singular value reported)."""
@@ -416,10 +410,11 @@ def CheckConventionsAgree(model_a: MobileManipulatorModel, model_b: MobileManipu
 
 
 def RunKinematicChecks(robot: Robot, quick: bool = False) -> list[CheckResult]:
-    """Every kinematic check on a robot (its model, and its URDF in MultibodyPlant)."""
-    from mm_drake.robots.pioneer_cyton import PioneerCyton5Dof
-
+    """Every kinematic check on a robot (its model, and its URDF in MultibodyPlant), and those
+    its :class:`~mm_drake.robots.robot.CheckReference` allows: the paper's closed form, a
+    second DH description."""
     model = robot.model
+    reference = robot.CheckReference()
     scale = 0.25 if quick else 1.0
     n = lambda k: max(10, int(k * scale))  # noqa: E731
     results = [
@@ -431,22 +426,21 @@ def RunKinematicChecks(robot: Robot, quick: bool = False) -> list[CheckResult]:
         CheckBdotEtaAgainstAutoDiff(model, n(200)),
         CheckCompiledAgainstGeneric(model, n(200)),
     ]
-    if isinstance(robot, PioneerCyton5Dof):
+    if reference.paper_closed_form:
         results.append(CheckSymbolicEndEffectorPosition(model, n(100)))
-        other = PioneerCyton5Dof(task=model.task, convention=(
-            "modified" if robot.convention == "standard" else "standard"),
-            wheel_level=robot.wheel_level).model
-        results.append(CheckConventionsAgree(model, other, n(200)))
     else:
-        results += [
-            SkippedCheck("symbolic p_WE(q) = the paper robot's closed form",
-                         f"only the paper's robot (PioneerCyton5Dof) has this closed form; "
-                         f"{type(robot).__name__} is checked against Drake's MultibodyPlant "
-                         "above", reference="closed form (structural + numeric)"),
-            SkippedCheck("standard DH = modified DH (X_WE, J)",
-                         "only the paper's robot is given by DH tables in both conventions",
-                         reference="second DH table"),
-        ]
+        results.append(SkippedCheck(
+            "symbolic p_WE(q) = the paper robot's closed form",
+            f"only the paper's robot (PioneerCyton5Dof) has this closed form; "
+            f"{type(robot).__name__} is checked against Drake's MultibodyPlant above",
+            reference="closed form (structural + numeric)"))
+    if reference.other_convention is not None:
+        results.append(CheckConventionsAgree(model, reference.other_convention().model, n(200)))
+    else:
+        results.append(SkippedCheck(
+            "standard DH = modified DH (X_WE, J)",
+            "only the paper's robot is given by DH tables in both conventions",
+            reference="second DH table"))
     return results
 
 
@@ -690,19 +684,17 @@ def HasJointLimits(robot: Robot) -> bool:
 
 
 def ClosedLoopCheckState(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
-    """(q0, η0) of the closed-loop checks: for the paper's robot the Figure 2 start (B of full
-    rank along the whole run of the Figure 2 circle); for another robot, of 64 random
+    """(q0, η0) of the closed-loop checks: the start the robot's ``CheckReference`` gives (the
+    paper's robot: the Figure 2 start, B of full rank along the whole Figure 2 circle); for a
+    robot without one, of 64 random
     configurations inside its joint limits (:data:`CHECK_STATE_MARGIN` of each finite range away
     from either limit) the one with the largest manipulability, every actuator moving at 0.05
     (m/s or rad/s), from which the checks move the end effector by a few cm and rad
     (:data:`CHECK_INITIAL_OFFSET`, ``_CheckTrajectory``)."""
     model = robot.model
-    if _IsPaperRobot(robot):
-        q0, eta0 = np.array([0.90, -0.40, 1.45, 0.25, -0.25]), np.array([0.1, 0.5, -0.1, 0.2])
-        if robot.wheel_level:  # the same start, the wheels at 0 and rolling at (v, φ̇)
-            wheels = model.base.BaseVelocityToWheelRates(eta0[0], eta0[1])
-            return np.r_[q0, 0.0, 0.0], np.r_[wheels, eta0[2:]]
-        return q0, eta0
+    start = robot.CheckReference().start
+    if start is not None:
+        return np.array(start[0], dtype=float), np.array(start[1], dtype=float)
     high = model.position_sampling_ranges()
     lower, upper = robot.position_limits()
     finite = np.isfinite(lower) & np.isfinite(upper)
@@ -735,8 +727,10 @@ def _CheckTrajectory(robot, q0, duration):
     from mm_drake.trajectories import Circle, PointToPoint, PosePointToPoint
 
     model = robot.model
-    if model.task.name == "planar_pose" and _IsPaperRobot(robot):
-        return Circle([0.0, 0.0], 1.0, 20.0, duration=duration)
+    circle = robot.CheckReference().planar_circle
+    if model.task.name == "planar_pose" and circle is not None:
+        center, radius, period = circle
+        return Circle(list(center), radius, period, duration=duration)
     p = model.num_task_coordinates()
     if model.task.rotation_rows:
         def Rotation(phi):
@@ -839,10 +833,8 @@ def CheckLinearizedEigenvalues(robot: Robot) -> CheckResult:
 
     model = robot.model
     p = model.num_task_coordinates()
-    if _IsPaperRobot(robot):
-        q0 = np.array([0.3, -0.2, 0.4, 0.5, -0.3] + [0.0, 0.0] * robot.wheel_level)
-    else:
-        q0 = ClosedLoopCheckState(robot)[0]
+    q0 = robot.CheckReference().linearization_q
+    q0 = ClosedLoopCheckState(robot)[0] if q0 is None else np.array(q0, dtype=float)
     kp, kd = np.resize([4.0, 9.0, 16.0], p), np.resize([5.0, 5.0, 6.0], p)
     closed_loop = BuildClosedLoop(robot, Constant(model.CalcPosture(q0)), kp, kd,
                                   null_space="damping", log_period=1.0)

@@ -72,7 +72,7 @@ from mm_drake.kinematics.bases import DifferentialDriveBase
 from mm_drake.kinematics.chain import MODIFIED, STANDARD, SerialChain
 from mm_drake.kinematics.model import MobileManipulatorModel
 from mm_drake.kinematics.wheel_base import ActuatedJointsInputMatrix, DifferentialDriveWheelBase
-from mm_drake.robots.robot import Robot
+from mm_drake.robots.robot import CheckReference, Robot
 
 if TYPE_CHECKING:
     from pydrake.multibody.plant import MultibodyPlant
@@ -235,6 +235,27 @@ class PioneerCyton5Dof(Robot):
     @property
     def convention(self) -> str:
         return self._convention
+
+    def CheckReference(self) -> CheckReference:
+        """The paper's robot offers its verification the Figure 2 start (B of full rank along
+        the whole Figure 2 circle; a wheel-level model's wheels at 0 and rolling at (v, φ̇)),
+        that circle for the planar-pose task, its closed-form p_WE(q) and Table 1 read in the
+        other DH convention."""
+        q0, eta0 = [0.90, -0.40, 1.45, 0.25, -0.25], [0.1, 0.5, -0.1, 0.2]
+        linearization_q = [0.3, -0.2, 0.4, 0.5, -0.3]
+        if self._wheel_level:
+            wheels = self.model.base.BaseVelocityToWheelRates(eta0[0], eta0[1])
+            q0, eta0 = q0 + [0.0, 0.0], [*wheels, *eta0[2:]]
+            linearization_q = linearization_q + [0.0, 0.0]
+        other = MODIFIED if self._convention == STANDARD else STANDARD
+        task, wheel_level = self.model.task, self._wheel_level
+        return CheckReference(
+            start=(tuple(float(v) for v in q0), tuple(float(v) for v in eta0)),
+            linearization_q=tuple(linearization_q),
+            planar_circle=((0.0, 0.0), 1.0, 20.0),
+            paper_closed_form=True,
+            other_convention=lambda: PioneerCyton5Dof(task=task, convention=other,
+                                                      wheel_level=wheel_level))
 
     @property
     def wheel_level(self) -> bool:

@@ -19,7 +19,8 @@ another robot's inertias.
 from __future__ import annotations
 
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -50,6 +51,30 @@ if TYPE_CHECKING:
     from mm_drake.robots.summary import RobotSummary
 
 __all__ = ["Robot"]
+
+
+@dataclass(frozen=True)
+class CheckReference:
+    """What a robot offers its verification beyond its description (``Robot.CheckReference``;
+    the paper's robot fills it, another robot leaves it empty and the checks choose for it).
+
+    Attributes:
+        start: (q0, η0) of the closed-loop checks (None: the best-conditioned of random
+            configurations inside the joint limits).
+        linearization_q: q at which the closed loop is linearized (None: ``start``'s, or the
+            checks' choice).
+        planar_circle: for the planar-pose task, the circle (centre, radius [m], period [s]) the
+            closed-loop checks track from ``start`` (None: a small move from the start).
+        paper_closed_form: whether p_WE(q) is the paper's closed form (Table 1's robot).
+        other_convention: the same robot described by the other DH convention (a function
+            making it), whose kinematics must equal this one's; None: it has one description.
+    """
+
+    start: tuple | None = None
+    linearization_q: tuple | None = None
+    planar_circle: tuple | None = None
+    paper_closed_form: bool = False
+    other_convention: Callable[[], Robot] | None = None
 
 
 class Robot:
@@ -130,6 +155,12 @@ class Robot:
 
     def __repr__(self):
         return f"Robot({self._name!r}, {self._model!r}, urdf={self._urdf_path.name!r})"
+
+    def CheckReference(self) -> CheckReference:
+        """What this robot offers its verification beyond its description (none here: a
+        robot with a closed form, a second description or a documented start overrides
+        this)."""
+        return CheckReference()
 
     # ---- the description in Drake ---------------------------------------------------------
     def AddToPlant(self, plant: MultibodyPlant) -> ModelInstanceIndex:
