@@ -63,7 +63,7 @@ _EXPORTS = {
     "LeftJacobianInverseSO3": "mm_drake.kinematics.so3",
     # dynamics
     "MultibodyDynamics": "mm_drake.dynamics.multibody",
-    "LoadMobileManipulatorPlant": "mm_drake.dynamics.multibody",
+    "LoadMobileManipulatorPlant": "mm_drake.dynamics.multibody_plant",
     "ReducedDynamics": "mm_drake.dynamics.reduced",
     # control
     "TaskSpaceLaw": "mm_drake.control.task_space",

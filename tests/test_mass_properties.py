@@ -8,16 +8,16 @@ from pydrake.multibody.tree import RevoluteJoint, SpatialInertia
 from pydrake.systems.framework import DiagramBuilder
 from test_urdf_and_multibody import _CapturedDrakeLog
 
-import mm_drake.dynamics.multibody as multibody
+import mm_drake.dynamics.multibody_plant as multibody_plant
 from mm_drake.dynamics.mass_properties import (
     INERTIA_RELATIVE_TOLERANCE,
     ValidatePlantMassProperties,
     ValidateUrdfMassProperties,
 )
-from mm_drake.dynamics.multibody import (
+from mm_drake.dynamics.multibody import MultibodyDynamics
+from mm_drake.dynamics.multibody_plant import (
     AddMobileManipulatorToBuilder,
     LoadMobileManipulatorPlant,
-    MultibodyDynamics,
 )
 from mm_drake.robots.pioneer_cyton import PIONEER_CYTON_5DOF_URDF
 
@@ -140,7 +140,7 @@ def test_drake_substitution_caught_after_parsing(tmp_path, urdf_text, monkeypatc
     # The check after parsing, on its own: with the file check switched off, Drake's parser
     # replaces the negative mass (and warns), and the loader still refuses.
     path = _Write(tmp_path, urdf_text, LINK4_MASS, '<mass value="-1.2"/>')
-    monkeypatch.setattr(multibody, "ValidateUrdfMassProperties", lambda p: {"link4": -1.2})
+    monkeypatch.setattr(multibody_plant, "ValidateUrdfMassProperties", lambda p: {"link4": -1.2})
     with _CapturedDrakeLog() as records:
         with pytest.raises(ValueError, match=r"link 'link4' has mass -1.2 kg in the file but 1 kg "
                                              r"in Drake's plant: Drake's parser replaced"):

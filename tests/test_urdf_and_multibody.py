@@ -23,10 +23,10 @@ from pydrake.multibody.plant import MultibodyPlant_
 from pydrake.symbolic import Expression
 from pydrake.systems.framework import DiagramBuilder
 
-from mm_drake.dynamics.multibody import (
+from mm_drake.dynamics.multibody import MultibodyDynamics
+from mm_drake.dynamics.multibody_plant import (
     AddMobileManipulatorToBuilder,
     LoadMobileManipulatorPlant,
-    MultibodyDynamics,
     ValidateMobileManipulatorPlant,
 )
 from mm_drake.robots.pioneer_cyton import (

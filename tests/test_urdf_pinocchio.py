@@ -22,10 +22,8 @@ import pinocchio
 import pytest
 from test_urdf_and_multibody import LIMITS, MASSES, RTOL, TOTAL_MASS, _RandomQ, _RandomQdot
 
-from mm_drake.dynamics.multibody import (
-    LoadMobileManipulatorPlant,
-    MultibodyDynamics,
-)
+from mm_drake.dynamics.multibody import MultibodyDynamics
+from mm_drake.dynamics.multibody_plant import LoadMobileManipulatorPlant
 from mm_drake.robots.pioneer_cyton import (
     PIONEER_CYTON_5DOF_END_EFFECTOR as END_EFFECTOR_FRAME_NAME,
 )

@@ -34,7 +34,7 @@ from mm_drake.analysis.visualization import (
     SaveAnimationHtml,
     SaveKinematicSketch,
 )
-from mm_drake.dynamics.multibody import AddMobileManipulatorToBuilder
+from mm_drake.dynamics.multibody_plant import AddMobileManipulatorToBuilder
 from mm_drake.kinematics.chain import PRISMATIC
 from mm_drake.robots.pioneer_cyton import PIONEER_CYTON_5DOF_URDF, PioneerCyton5Dof
 

@@ -68,7 +68,7 @@ from pydrake.multibody.plant import MultibodyPlant_
 from pydrake.multibody.tree import BodyIndex, JointActuatorIndex, JointIndex, MultibodyForces_
 
 from mm_drake.codegen import Generated
-from mm_drake.dynamics.multibody import PositionNames
+from mm_drake.dynamics.multibody_plant import PositionNames
 from mm_drake.kinematics.joint_chain import (
     AxisConsts,
     CoordinateAxis,

@@ -31,9 +31,9 @@ from pydrake.systems.framework import DiagramBuilder
 
 from mm_drake.codegen import Cached
 from mm_drake.dynamics.limits import ActuatorLimits
-from mm_drake.dynamics.multibody import (
+from mm_drake.dynamics.multibody import MultibodyDynamics
+from mm_drake.dynamics.multibody_plant import (
     CheckTimeStep,
-    MultibodyDynamics,
     ParseUrdf,
     PositionNames,
     ValidateMobileManipulatorPlant,
