@@ -37,7 +37,8 @@ from pathlib import Path
 from timing import Timed
 
 from mm_drake.analysis import verification as V
-from mm_drake.cli import MakeRobot, main
+from mm_drake.cli import main
+from mm_drake.robots import MakeRobot
 
 BASELINE = "tiago"
 PANDA_FILE = """\

@@ -50,21 +50,14 @@ import warnings
 from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from mm_drake.files import JsonText
-
-if TYPE_CHECKING:
-    import numpy.typing as npt
-
-    from mm_drake.kinematics.tasks import TaskPosture
-    from mm_drake.robots.robot import Robot
+from mm_drake.scenarios.cost import DEFAULT_MAX_EVALUATIONS
 
 __all__ = ["main", "BuildParser", "COMMANDS", "COMPARE_PHYSICS_FRICTION_SAFETY",
-           "COMPARE_PHYSICS_MAX_WALL_TIME", "DEFAULT_MAX_EVALUATIONS", "EstimateEvaluations",
-           "MakeRobot", "MakeWheelLevelRobot"]
+           "COMPARE_PHYSICS_MAX_WALL_TIME"]
 
 #: ``animate``'s longest default duration [s]: the scenario's, at most this (half the Figure 2
 #: lap: enough to watch; the HTML grows with it).
@@ -73,11 +66,6 @@ ANIMATE_DEFAULT_DURATION = 10.0
 #: target accuracy to 0.1), and at 10 % error the figures would show the integrator, not the
 #: closed loop.
 LOOSEST_ACCURACY = 0.1
-#: Default ``--max-evaluations``: about 75 times what the whole 20 s Figure 2 run needs (6 639)
-#: and some tens of seconds of work (benchmarks/bench_closed_loop.py gives the cost per
-#: evaluation); a stiff closed loop (large gains) stops there with a one-line error instead of
-#: running on for minutes.
-DEFAULT_MAX_EVALUATIONS = 500_000
 #: compare-physics' default ``--max-wall-time`` [s], for each of its two runs: over ten times
 #: what the slowest default comparison takes (TIAGo's 10 s at a 1 ms step, under the QP too),
 #: so that a run the options make absurd (``--speed 100``) ends with one line instead of
@@ -265,53 +253,19 @@ def _AddModelArguments(p):
                         "pioneer; other robots have none)")
 
 
-def MakeRobot(spec: str, task: str | TaskPosture | None = None,
-              convention: str | None = None, **options: object) -> Robot:
-    """The robot the command line's ``--robot`` names: a preset (``mm_drake.robots.PRESETS``) or
-    a robot file (``mm_drake.robots.LoadRobotFile``); ``task`` (None: the robot's own) and, for
-    the pioneer, ``convention`` (None: standard); ``options``: more of the robot's own options
-    (a scenario's ``robot_options``)."""
-    from mm_drake.robots import MakeRobot as MakeAnyRobot
+#: What compare-physics needs the wheel level for, first in the refusal of a robot without one
+#: (``mm_drake.robots.MakeWheelLevelRobot``).
+_WHEEL_LEVEL_PURPOSE = ("compare-physics runs the robot at the wheel level (its wheels' angles in "
+                        "q, a contact twin rolling them on a floor)")
+
+
+def _CheckConvention(spec, convention):
+    """``--convention`` is the pioneer's alone."""
     from mm_drake.robots import PioneerCyton5Dof
 
-    presets = _Presets()
-    options = dict(options)
-    if task is not None:
-        options["task"] = task
-    if presets.get(spec) is PioneerCyton5Dof:
-        if convention is not None or "convention" not in options:
-            options["convention"] = convention or "standard"
-    elif convention is not None:
+    if convention is not None and _Presets().get(spec) is not PioneerCyton5Dof:
         raise ValueError(f"--convention is the DH convention of the pioneer's table; the "
                          f"robot {spec!r} has none")
-    return MakeAnyRobot(spec, **options)
-
-
-def MakeWheelLevelRobot(spec: str, **options: object) -> Robot:
-    """``spec``'s robot at the wheel level (its wheels' angles in q, their rates in η, the
-    rolling constraints in A(q)): what compare-physics' contact twin needs. A preset without a
-    wheel-level model, or a robot file whose base is not a differential drive with its wheel
-    joints, is refused, saying which robots have one."""
-    import inspect
-
-    presets = _Presets()
-    which = ("compare-physics runs the robot at the wheel level (its wheels' angles in q, a "
-             "contact twin rolling them on a floor), which only a differential drive with its "
-             "two wheel joints has: the presets pioneer and tiago, or a robot file with base = "
-             "'differential_drive' and wheel_joints = [left, right]")
-    if spec in presets:
-        try:
-            parameters = inspect.signature(presets[spec]).parameters
-        except (TypeError, ValueError):
-            parameters = {}
-        if "wheel_level" not in parameters:
-            raise ValueError(f"the preset {spec!r} has no wheel-level model; {which}")
-    try:
-        return MakeRobot(spec, **{**options, "wheel_level": True})
-    except ValueError as err:
-        if "wheel_level" in str(err):
-            raise ValueError(f"{err}; {which}") from None
-        raise
 
 
 _TRAJECTORIES = ("circle", "lemniscate")
@@ -607,19 +561,6 @@ def _PrepareFile(text, option, suffixes) -> Path:
 # ---- the commands --------------------------------------------------------------------------
 
 
-def _RunChecks(robot, quick: bool):
-    from mm_drake.analysis.verification import (
-        RunClosedLoopChecks,
-        RunDynamicsChecks,
-        RunKinematicChecks,
-    )
-
-    results = RunKinematicChecks(robot, quick=quick) + RunDynamicsChecks(robot, quick=quick)
-    if robot.model.task.name in ("planar_pose", "pose", "pose_so3"):
-        results += RunClosedLoopChecks(robot, quick=quick)
-    return results
-
-
 def _LoadScenarioFile(args, refused=("robot", "trajectory")):
     """The scenario of ``--scenario`` (None without one); the options that name what the file
     names itself are refused beside it."""
@@ -639,19 +580,21 @@ def _LoadScenarioFile(args, refused=("robot", "trajectory")):
 def _CmdVerify(args: argparse.Namespace) -> int:
     """The robot's summary first (what was built: ``Robot.Summary``, its description warnings
     among its lines), then every check."""
-    from mm_drake.robots import RobotDescriptionWarning
+    from mm_drake.analysis.verification import RunChecks
+    from mm_drake.robots import MakeRobot, RobotDescriptionWarning
 
     scenario = _LoadScenarioFile(args, refused=("robot",))
     spec, options = (args.robot, {}) if scenario is None else (scenario.robot,
                                                               dict(scenario.robot_options))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RobotDescriptionWarning)  # the summary lists them
+        _CheckConvention(spec, args.convention)
         robot = MakeRobot(spec, args.task, args.convention, **options)
     summary = robot.Summary()
     if not args.json:
         print(summary.Format(), end="\n\n", flush=True)
     start = time.perf_counter()
-    results = _RunChecks(robot, args.quick)
+    results = RunChecks(robot, args.quick)
     elapsed = time.perf_counter() - start
     if args.json:
         print(JsonText({"robot": summary.as_dict(), "model": repr(robot.model),
@@ -707,6 +650,7 @@ def _BaseRun(args) -> _CommandRun:
         return _CommandRun(PAPER_EXAMPLE.AsLemniscateScenario(),
                            "the paper's robot, gains and options on a figure-eight "
                            "(PaperExampleConfig.AsLemniscateScenario)")
+    from mm_drake.robots import MakeRobot
     from mm_drake.scenarios.default import RobotScenario, ScenarioOrigin
 
     robot = MakeRobot(args.robot)
@@ -780,62 +724,23 @@ def _PrintRunHeader(run: _CommandRun, robot, command: str):
         print(f"mm-drake {command}: note: {note}", file=sys.stderr)
 
 
-def EstimateEvaluations(eigenvalues: npt.ArrayLike, duration: float, accuracy: float,
-                        log_period: float) -> float:
-    """A rough count of the derivative evaluations runge_kutta3 needs (within a factor ~2 on
-    the Figure 2 run and on gains up to K_p = 1e6): three per step, the steps the most of
-
-    - one per log sample (the loggers end a step at every sample);
-    - the explicit scheme's stability limit, |λ| h < 1.7 for the fastest error mode;
-    - resolving each error mode λ while it is above the accuracy: c (1e-6/accuracy)^(1/3)
-      steps per cycle (2π/|λ| s) for min(duration, ln(1/accuracy)/σ) s, σ = -Re λ its decay,
-      c = 900 + 500 √(1 − ζ²) (1400 for an oscillating mode, 900 for a critically damped one;
-      ζ = σ/|λ|), fitted to runge_kutta3 runs of the paper's robot.
-
-    Measured against estimated: 6 639 / 6 000 (Figure 2, 20 s), 1.6e6 / 1.3e6 (K_p = 1e6,
-    K_d = 4, 2 s), 28 000 / 33 000 (K_p = 1e4, K_d = 4, 0.5 s), 4 100 / 5 900 (K_p = 1e4,
-    K_d = 200, 0.5 s).
-    """
-    rates = np.abs(eigenvalues)
-    steps = [duration / log_period, duration * float(np.max(rates)) / 1.7]
-    scale = (1e-6 / accuracy) ** (1.0 / 3.0)
-    for lam in eigenvalues:
-        sigma = max(-float(lam.real), 1e-12)
-        zeta = min(1.0, sigma / abs(lam))
-        per_cycle = (900.0 + 500.0 * math.sqrt(1.0 - zeta**2)) * scale
-        persists = min(duration, math.log(1.0 / accuracy) / sigma)
-        steps.append(abs(lam) * persists / (2 * math.pi) * per_cycle)
-    return 3.0 * max(steps)
-
-
 def _WarnIfStiff(command, model, scenario, max_evaluations):
     """One line on stderr when the gains, not the duration, would set the simulation's cost of
-    a continuous law: error modes far faster than the logs resolve, many more evaluations than
-    the 100 Hz logs alone need, or more than the budget."""
-    from mm_drake.control.gains import PredictedTaskEigenvalues, ValidateGain
+    a continuous law (``mm_drake.scenarios.cost``): error modes far faster than the logs
+    resolve, many more evaluations than the 100 Hz logs alone need, or more than the budget."""
+    from mm_drake.scenarios.cost import ScenarioEvaluationCost
 
-    if scenario.controller != "analytic" or scenario.control_period is not None:
+    cost = ScenarioEvaluationCost(model, scenario)
+    if cost is None or not cost.Stiff(max_evaluations):
         return False  # a discrete controller: the integrator stops at every update anyway
-    p = model.num_task_coordinates()
-    Kp, Kd = scenario.Gains()
-    Kp, Kd = ValidateGain("Kp", Kp, p), ValidateGain("Kd", Kd, p)
-    eigenvalues = PredictedTaskEigenvalues(Kp, Kd)
-    fastest = eigenvalues[int(np.argmax(np.abs(eigenvalues)))]
-    omega_n = math.sqrt(float(np.max(np.linalg.eigvalsh(Kp))))
-    zeta = -float(fastest.real) / abs(fastest)
-    estimate = EstimateEvaluations(eigenvalues, scenario.duration, scenario.accuracy,
-                                   scenario.log_period)
-    needed = 3.0 * scenario.duration / scenario.log_period
-    if estimate > max_evaluations or (estimate >= 100_000 and estimate > 10 * needed):
-        over = (f", over the budget --max-evaluations {max_evaluations}"
-                if estimate > max_evaluations else "")
-        print(f"mm-drake {command}: warning: stiff gains: error modes up to "
-              f"{abs(fastest):.3g} rad/s (omega_n = {omega_n:.3g} rad/s, zeta = {zeta:.2g}) "
-              f"need roughly {estimate:.1e} derivative evaluations for {scenario.duration:g} s"
-              f"{over} ({scenario.duration:g} s logged at {1 / scenario.log_period:g} Hz "
-              f"alone need ~{needed:.0e})", file=sys.stderr)
-        return True
-    return False
+    over = (f", over the budget --max-evaluations {max_evaluations}"
+            if cost.estimate > max_evaluations else "")
+    print(f"mm-drake {command}: warning: stiff gains: error modes up to "
+          f"{cost.fastest_rate:.3g} rad/s (omega_n = {cost.natural_frequency:.3g} rad/s, zeta = "
+          f"{cost.damping_ratio:.2g}) need roughly {cost.estimate:.1e} derivative evaluations for "
+          f"{cost.duration:g} s{over} ({cost.duration:g} s logged at {1 / cost.log_period:g} Hz "
+          f"alone need ~{cost.logged:.0e})", file=sys.stderr)
+    return True
 
 
 def _PreparedRun(command, args) -> _CommandRun:
@@ -1088,7 +993,7 @@ def _CmdDemo(args: argparse.Namespace) -> int:
     _CheckTargets(out, ["model.tex", "verification.json", *_SIMULATION_FILES, *_FigureNames()],
                   "--out")
     from mm_drake.analysis.printing import FormatModel, ModelLatexDocument
-    from mm_drake.analysis.verification import FormatChecks
+    from mm_drake.analysis.verification import FormatChecks, RunChecks
     from mm_drake.robots import PioneerCyton5Dof
     from mm_drake.scenarios.paper_example import PAPER_EXAMPLE
 
@@ -1104,7 +1009,7 @@ def _CmdDemo(args: argparse.Namespace) -> int:
     print("=" * 100)
     print("Verification")
     print("=" * 100)
-    results = _RunChecks(robot, args.quick)
+    results = RunChecks(robot, args.quick)
     print(FormatChecks(results))
     verification_path = out / "verification.json"
     verification_path.write_text(JsonText([r.as_dict() for r in results], indent=2) + "\n")
@@ -1239,6 +1144,7 @@ def _CmdComparePhysics(args: argparse.Namespace) -> int:
     from mm_drake.contact.plots import WriteComparisonFigures
     from mm_drake.contact.scenarios import CircleScenario
     from mm_drake.contact.twin import ContactParameters
+    from mm_drake.robots import MakeWheelLevelRobot
 
     scenario = _LoadScenarioFile(args, refused=("robot", *_CIRCLE_OPTIONS))
     parameters = ContactParameters(mu=args.mu, time_step=args.time_step,
@@ -1246,12 +1152,13 @@ def _CmdComparePhysics(args: argparse.Namespace) -> int:
     controller, qp = _ComparisonControllerOptions(args, scenario)
     integration = {}
     if scenario is not None:
-        robot = MakeWheelLevelRobot(scenario.robot, **scenario.robot_options)
+        robot = MakeWheelLevelRobot(scenario.robot, purpose=_WHEEL_LEVEL_PURPOSE,
+                                    **scenario.robot_options)
         scenario, comparison, options = _ComparisonFromScenario(scenario, robot, args)
         integration = {"integrator": scenario.integrator, "accuracy": scenario.accuracy}
         origin = f"the scenario file {args.scenario}"
     else:
-        robot = MakeWheelLevelRobot(args.robot)
+        robot = MakeWheelLevelRobot(args.robot, purpose=_WHEEL_LEVEL_PURPOSE)
         settings = COMPARE_PHYSICS_ROBOTS.get(args.robot)
         if settings is None:
             from mm_drake.scenarios.default import DefaultStartPosture

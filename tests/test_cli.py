@@ -37,10 +37,9 @@ def test_verify_table(capsys):
 
 
 def test_verify_exit_status_is_nonzero_when_a_check_fails(capsys, monkeypatch):
-    from mm_drake import cli
     from mm_drake.analysis.verification import CheckResult
 
-    monkeypatch.setattr(cli, "_RunChecks", lambda model, quick: [
+    monkeypatch.setattr("mm_drake.analysis.verification.RunChecks", lambda model, quick: [
         CheckResult("ok", 0.0, 1.0, 1, "x"), CheckResult("broken", 2.0, 1.0, 1, "x")])
     assert main(["verify"]) == 1
     assert "FAILED: broken" in capsys.readouterr().out
@@ -249,7 +248,7 @@ def no_work(monkeypatch):
 
     monkeypatch.setattr(cli, "_SimulateScenario", Forbidden)
     monkeypatch.setattr(cli, "_PreparedRun", Forbidden)
-    monkeypatch.setattr(cli, "_RunChecks", Forbidden)
+    monkeypatch.setattr("mm_drake.analysis.verification.RunChecks", Forbidden)
     monkeypatch.setattr("mm_drake.scenarios.paper_example.BuildPaperExample", Forbidden)
 
 
@@ -381,9 +380,9 @@ def test_the_paper_gains_do_not_warn(tmp_path, capsys):
 
 
 def test_cost_estimate_is_within_a_factor_two_of_the_measured_cost():
-    from mm_drake.cli import EstimateEvaluations
     from mm_drake.control.gains import PredictedTaskEigenvalues
     from mm_drake.robots import PioneerCyton5Dof
+    from mm_drake.scenarios.cost import EstimateEvaluations
     from mm_drake.scenarios.paper_example import PAPER_EXAMPLE as C
     from mm_drake.systems.closed_loop import BuildClosedLoop, Simulate
 
@@ -626,8 +625,8 @@ def test_latex_document_escapes_the_model_name_and_compiles(tmp_path):
 def test_robot_argument_maps_presets_and_robot_files(tmp_path):
     from cartbot import CartbotUrdf
 
-    from mm_drake.cli import BuildParser, MakeRobot
-    from mm_drake.robots import PioneerCyton5Dof, UrdfRobot
+    from mm_drake.cli import BuildParser
+    from mm_drake.robots import MakeRobot, PioneerCyton5Dof, UrdfRobot
 
     assert BuildParser().parse_args(["verify", "--preset", "tiago"]).robot == "tiago"
     assert BuildParser().parse_args(["simulate", "--robot", "x.toml"]).robot == "x.toml"

@@ -147,10 +147,9 @@ def test_verify_checks_the_robot_of_a_scenario_file(composed_file, tmp_path, cap
                                                     monkeypatch):
     """verify --scenario FILE builds the scenario's robot (a robot file, by its path); --robot
     beside it is refused."""
-    from mm_drake import cli
     from mm_drake.analysis.verification import CheckResult
 
-    monkeypatch.setattr(cli, "_RunChecks", lambda robot, quick: [
+    monkeypatch.setattr("mm_drake.analysis.verification.RunChecks", lambda robot, quick: [
         CheckResult(f"built {robot.name}", 0.0, 1.0, 1, "none")])
     path = D.DefaultScenario(str(composed_file), duration=1.0).Save(tmp_path / "s.toml")
     assert main(["verify", "--scenario", str(path), "--json"]) == 0

@@ -606,10 +606,8 @@ def test_verify_on_the_command_line(robot, composed_file, capsys):
 
 
 def test_verify_prints_the_summary_first(capsys, monkeypatch):
-    from mm_drake import cli
-
     # The order of the output, not the checks (run above): one stand-in check.
-    monkeypatch.setattr(cli, "_RunChecks", lambda robot, quick: [
+    monkeypatch.setattr("mm_drake.analysis.verification.RunChecks", lambda robot, quick: [
         V.CheckResult("stand-in check", 0.0, 1.0, 1, "none")])
     assert main(["verify", "--robot", "tiago_pro", "--quick"]) == 0
     lines = capsys.readouterr().out.splitlines()

@@ -89,6 +89,7 @@ __all__ = [
     "JointLimitMargin",
     "CheckLinearizedEigenvalues",
     "RunClosedLoopChecks",
+    "RunChecks",
     "FormatChecks",
 ]
 
@@ -866,3 +867,16 @@ def RunClosedLoopChecks(robot: Robot, quick: bool = False) -> list[CheckResult]:
     where the robot has some; :func:`CheckLinearizedEigenvalues`)."""
     return [*CheckClosedLoop(robot, duration=3.0 if quick else 6.0),
             CheckLinearizedEigenvalues(robot)]
+
+
+#: The tasks whose robots also get the closed-loop checks (:func:`RunChecks`).
+CLOSED_LOOP_CHECKED_TASKS = ("planar_pose", "pose", "pose_so3")
+
+
+def RunChecks(robot: Robot, quick: bool = False) -> list[CheckResult]:
+    """Every check of a robot, as ``mm-drake verify`` runs them: the kinematic and dynamics
+    checks, and the closed-loop checks for a task of :data:`CLOSED_LOOP_CHECKED_TASKS`."""
+    results = RunKinematicChecks(robot, quick=quick) + RunDynamicsChecks(robot, quick=quick)
+    if robot.model.task.name in CLOSED_LOOP_CHECKED_TASKS:
+        results += RunClosedLoopChecks(robot, quick=quick)
+    return results
