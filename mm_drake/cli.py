@@ -494,11 +494,17 @@ def BuildParser() -> argparse.ArgumentParser:
                         "(replay: mm-drake simulate --scenario), logs, figures, summary.json")
     p.add_argument("--controller", default=None, choices=["analytic", "qp"],
                    help="the tracking controller, critically damped at omega_n = "
-                        f"{TRACK_NATURAL_FREQUENCY:g} rad/s (default: <qp with the plan's scene "
+                        f"{_TrackNaturalFrequency():g} rad/s (default: <qp with the plan's scene "
                         "if it has one, else analytic>)")
     p.add_argument("--settle", type=_NonNegativeFloat, default=1.0,
                    help="simulated time after the plan's end, s (default: %(default)s)")
     return parser
+
+
+def _TrackNaturalFrequency():
+    from mm_drake.scenarios.planning_problem import TRACK_NATURAL_FREQUENCY
+
+    return TRACK_NATURAL_FREQUENCY
 
 
 def _PlanningProblemNames():
@@ -1030,63 +1036,8 @@ def _CmdDemo(args: argparse.Namespace) -> int:
     return 0 if all(r.passed for r in results) else 1
 
 
-#: compare-physics's own settings for the presets that have them: the arm's posture at the
-#: start, the controller's null-space term, the circle's radius (the pioneer's arm straight
-#: ahead; TIAGo's arm folded in front of it, away from its joint limits and singularities).
-#: Any other robot: the arm at its default run's start posture
-#: (``mm_drake.scenarios.default.DefaultStartPosture``), ``"joint_limits"`` (with self-motion
-#: damping alone a UR5 on the PMB-2 base drifts into its singularity within 3 s of the lap),
-#: 1 m.
-COMPARE_PHYSICS_ROBOTS = {
-    "pioneer": {"arm_posture": None, "null_space": "manipulability", "radius": 1.0},
-    "pioneer_cyton_5dof": {"arm_posture": None, "null_space": "manipulability", "radius": 1.0},
-    "tiago": {"arm_posture": (0.15, 0.2, -0.3, -1.2, 1.8, -1.5, 0.8, 0.0),
-              "null_space": "damping", "radius": 1.5},
-}
 #: The circle-only options compare-physics refuses beside --scenario.
 _CIRCLE_OPTIONS = ("speed", "radius", "ramp_time")
-
-
-def _ComparisonFromScenario(scenario, robot, args):
-    """(the scenario as run, its ComparisonScenario, the controller's options) of a scenario
-    file's run on the wheel-level ``robot``: its trajectory, its start (q0 with the wheel angles
-    at 0 where it gives the base-level q), its gains and null-space options; the given
-    --duration, --kp, --kd replace the file's."""
-    from mm_drake.contact.scenarios import ComparisonScenario
-
-    model = robot.model
-    n = model.num_positions()
-    changes = {}
-    explicit = args.explicit
-    if "duration" in explicit:
-        changes["duration"] = args.duration
-    if "kp" in explicit or "kd" in explicit:
-        Kp, Kd = scenario.Gains()
-        changes.update(Kp=args.kp if "kp" in explicit else Kp,
-                       Kd=args.kd if "kd" in explicit else Kd, natural_frequency=None)
-    if scenario.eta0 is not None and any(v != 0.0 for v in scenario.eta0):
-        raise ValueError(f"--scenario {args.scenario}: compare-physics starts both runs at rest "
-                         f"(the twin from the model's q0 with its wheels rolling at η0 = 0); the "
-                         f"file's eta0 is {list(scenario.eta0)}")
-    q0 = list(scenario.q0) if scenario.q0 is not None else None
-    wheels = n - model.chain.num_joints()
-    if q0 is not None and len(q0) == n - wheels:
-        q0 += [0.0] * wheels  # the wheel angles, which the base-level q has not
-    changes.update(q0=None if q0 is None else tuple(q0), eta0=None)
-    scenario = replace(scenario, **changes)
-    trajectory = scenario.MakeTrajectory(model)
-    q0, _ = scenario.InitialState(model, trajectory)
-    Kp, Kd = (np.asarray(k, dtype=float).tolist() for k in scenario.Gains())
-    comparison = ComparisonScenario(trajectory=trajectory, q0=q0, duration=scenario.duration,
-                                    Kp=Kp, Kd=Kd)
-    options = dict(null_space=scenario.null_space,
-                   null_space_damping=scenario.null_space_damping,
-                   manipulability_gain=scenario.manipulability_gain,
-                   **scenario.controller_options)
-    if scenario.controller_mass_scale != 1.0:
-        options["controller_dynamics"] = robot.MakeDynamics(
-            mass_scale=scenario.controller_mass_scale)
-    return scenario, comparison, options
 
 
 def _ComparisonControllerOptions(args, scenario):
@@ -1142,7 +1093,11 @@ def _CmdComparePhysics(args: argparse.Namespace) -> int:
     _CheckTargets(out, ["summary.json", *figures, *animation], "--out")
     from mm_drake.contact.compare import ComparePhysics
     from mm_drake.contact.plots import WriteComparisonFigures
-    from mm_drake.contact.scenarios import CircleScenario
+    from mm_drake.contact.scenarios import (
+        CircleScenario,
+        CircleSettings,
+        ComparisonFromScenario,
+    )
     from mm_drake.contact.twin import ContactParameters
     from mm_drake.robots import MakeWheelLevelRobot
 
@@ -1154,18 +1109,16 @@ def _CmdComparePhysics(args: argparse.Namespace) -> int:
     if scenario is not None:
         robot = MakeWheelLevelRobot(scenario.robot, purpose=_WHEEL_LEVEL_PURPOSE,
                                     **scenario.robot_options)
-        scenario, comparison, options = _ComparisonFromScenario(scenario, robot, args)
+        explicit = args.explicit
+        scenario, comparison, options = ComparisonFromScenario(
+            scenario, robot, duration=args.duration if "duration" in explicit else None,
+            Kp=args.kp if "kp" in explicit else None, Kd=args.kd if "kd" in explicit else None,
+            where=f"--scenario {args.scenario}")
         integration = {"integrator": scenario.integrator, "accuracy": scenario.accuracy}
         origin = f"the scenario file {args.scenario}"
     else:
         robot = MakeWheelLevelRobot(args.robot, purpose=_WHEEL_LEVEL_PURPOSE)
-        settings = COMPARE_PHYSICS_ROBOTS.get(args.robot)
-        if settings is None:
-            from mm_drake.scenarios.default import DefaultStartPosture
-
-            n_arm = robot.model.chain.num_joints() - 3
-            settings = {"arm_posture": DefaultStartPosture(robot)[3:3 + n_arm],
-                        "null_space": "joint_limits", "radius": 1.0}
+        settings = CircleSettings(args.robot, robot)
         comparison = CircleScenario(robot, radius=args.radius or settings["radius"],
                                     speed=args.speed, ramp_time=args.ramp_time,
                                     duration=args.duration,
@@ -1360,11 +1313,6 @@ def _CmdTeleop(args: argparse.Namespace) -> int:
     return 0
 
 
-#: ``plan --track``'s gains: ω_n [rad/s] of K_p = ω_n² I, K_d = 2 ω_n I (the plan starts on
-#: its path, so the gains act only on what the plan's own rates leave; stiffer than the runs'
-#: 2 rad/s, as a plan at its limits leaves no time to catch up). The null space is the
-#: scenario's default: no null-space term follows the plan's own self-motion.
-TRACK_NATURAL_FREQUENCY = 10.0
 #: Files ``plan`` writes into --out besides the figures and the animation.
 _PLAN_FILES = ("plan.toml", "problem.toml")
 
@@ -1434,24 +1382,19 @@ def _TrackPlan(plan, plan_path: Path, out: Path, args) -> list[str]:
     file (kind ``"plan"``), written to ``out/track/scenario.yaml`` and loaded back from there,
     so that ``mm-drake simulate --scenario`` replays this run. Returns the lines to print."""
     from mm_drake.planning.transcription import GoalRows
-    from mm_drake.scenarios.scenario import LoadScenario, Scenario
+    from mm_drake.scenarios.planning_problem import PlanTrackingController, PlanTrackingScenario
+    from mm_drake.scenarios.scenario import LoadScenario
 
     track = _PrepareFolder(str(out / "track"), "--out's track folder")
     _CheckTargets(track, ["scenario.yaml", *_SIMULATION_FILES], "--out's track folder")
-    controller = args.controller or ("qp" if plan.scene is not None and len(plan.scene)
-                                     else "analytic")
+    controller = args.controller or PlanTrackingController(plan)
     scene = None
     if controller == "qp" and plan.scene is not None and len(plan.scene):
         scene = plan.scene.Save(track / "scene.toml")
     relative = os.path.relpath(plan_path.resolve(), track.resolve())
-    fields = {"robot": plan.robot_spec, "robot_options": dict(plan.robot_options),
-              "trajectory": {"kind": "plan", "file": relative},
-              "q0": tuple(plan.q[0]), "eta0": tuple(plan.eta[0]),
-              "duration": plan.duration + args.settle, "controller": controller,
-              "natural_frequency": TRACK_NATURAL_FREQUENCY, "limits": "warn"}
-    if scene is not None:
-        fields["scene"] = scene.name
-    Scenario(**fields).Save(track / "scenario.yaml", header=(
+    PlanTrackingScenario(plan, relative, controller=controller, settle=args.settle,
+                         scene_file=None if scene is None else scene.name).Save(
+        track / "scenario.yaml", header=(
         f"the plan {relative} tracked by the {controller} controller; replay: mm-drake "
         "simulate --scenario scenario.yaml"))
     scenario = LoadScenario(track / "scenario.yaml")

@@ -5,13 +5,15 @@ by the trajectory (the ramp time and the speed and radius) rather than by a star
 :class:`RampedCircle` is the desired end-effector posture (planar or roll-pitch-yaw tasks),
 :class:`RampedPoseCircle` the same path as a pose on SO(3) (the task ``"pose_so3"``);
 :func:`CircleScenario` places a robot at rest with its end effector on the trajectory's start
-(its arm at a given posture) and returns the trajectory, q0 and the nominal base accelerations.
+(its arm at a given posture) and returns the trajectory, q0 and the nominal base accelerations;
+:func:`CircleSettings` gives a robot's arm posture, null-space term and radius for it.
+:func:`ComparisonFromScenario` compares on a scenario's run instead (a scenario file's).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -26,8 +28,10 @@ if TYPE_CHECKING:
     import numpy.typing as npt
 
     from mm_drake.robots.robot import Robot
+    from mm_drake.scenarios.scenario import Scenario
 
-__all__ = ["CircleScenario", "ComparisonScenario", "RampedCircle", "RampedPoseCircle"]
+__all__ = ["CIRCLE_SETTINGS", "CircleScenario", "CircleSettings", "ComparisonFromScenario",
+           "ComparisonScenario", "RampedCircle", "RampedPoseCircle"]
 
 _HALF_PI = 0.5 * math.pi
 
@@ -233,3 +237,75 @@ def CircleScenario(robot: Robot, *, radius: float = 1.0, speed: float = 0.3,
                                   dim=dim, yaw_offset=yaw_BE, fixed=fixed)
     return ComparisonScenario(trajectory=trajectory, q0=q, duration=float(duration),
                               Kp=float(Kp), Kd=float(Kd))
+
+
+#: The circle's own settings (:func:`CircleSettings`) for the presets that have them: the arm's
+#: posture at the start, the controller's null-space term, the circle's radius (the pioneer's
+#: arm straight ahead; TIAGo's arm folded in front of it, away from its joint limits and
+#: singularities). Any other robot: the arm at its default run's start posture
+#: (``mm_drake.scenarios.default.DefaultStartPosture``), ``"joint_limits"`` (with self-motion
+#: damping alone a UR5 on the PMB-2 base drifts into its singularity within 3 s of the lap),
+#: 1 m.
+CIRCLE_SETTINGS = {
+    "pioneer": {"arm_posture": None, "null_space": "manipulability", "radius": 1.0},
+    "pioneer_cyton_5dof": {"arm_posture": None, "null_space": "manipulability", "radius": 1.0},
+    "tiago": {"arm_posture": (0.15, 0.2, -0.3, -1.2, 1.8, -1.5, 0.8, 0.0),
+              "null_space": "damping", "radius": 1.5},
+}
+
+
+def CircleSettings(spec: str, robot: Robot) -> dict:
+    """The circle's settings for the robot ``spec`` names (``robot``, built from it):
+    ``arm_posture`` (:func:`CircleScenario`'s), ``null_space`` (the controller's) and
+    ``radius`` [m], from :data:`CIRCLE_SETTINGS` or the defaults it states."""
+    settings = CIRCLE_SETTINGS.get(spec)
+    if settings is None:
+        from mm_drake.scenarios.default import DefaultStartPosture
+
+        n_arm = robot.model.chain.num_joints() - 3
+        settings = {"arm_posture": DefaultStartPosture(robot)[3:3 + n_arm],
+                    "null_space": "joint_limits", "radius": 1.0}
+    return dict(settings)
+
+
+def ComparisonFromScenario(scenario: Scenario, robot: Robot, *, duration: float | None = None,
+                           Kp: object = None, Kd: object = None,
+                           where: str = "the scenario") -> tuple[Scenario, ComparisonScenario,
+                                                                 dict]:
+    """(the scenario as run, its :class:`ComparisonScenario`, the controller's options) of
+    ``scenario``'s run on the wheel-level ``robot``: its trajectory, its start (q0 with the wheel
+    angles at 0 where it gives the base-level q), its gains and null-space options; ``duration``,
+    ``Kp``, ``Kd`` (None: the scenario's) replace its own. A start in motion (a nonzero eta0) is
+    refused, naming ``where`` the scenario comes from."""
+    model = robot.model
+    n = model.num_positions()
+    changes = {}
+    if duration is not None:
+        changes["duration"] = duration
+    if Kp is not None or Kd is not None:
+        Kp0, Kd0 = scenario.Gains()
+        changes.update(Kp=Kp if Kp is not None else Kp0, Kd=Kd if Kd is not None else Kd0,
+                       natural_frequency=None)
+    if scenario.eta0 is not None and any(v != 0.0 for v in scenario.eta0):
+        raise ValueError(f"{where}: compare-physics starts both runs at rest (the twin from the "
+                         f"model's q0 with its wheels rolling at η0 = 0); the file's eta0 is "
+                         f"{list(scenario.eta0)}")
+    q0 = list(scenario.q0) if scenario.q0 is not None else None
+    wheels = n - model.chain.num_joints()
+    if q0 is not None and len(q0) == n - wheels:
+        q0 += [0.0] * wheels  # the wheel angles, which the base-level q has not
+    changes.update(q0=None if q0 is None else tuple(q0), eta0=None)
+    scenario = replace(scenario, **changes)
+    trajectory = scenario.MakeTrajectory(model)
+    q0, _ = scenario.InitialState(model, trajectory)
+    Kp, Kd = (np.asarray(k, dtype=float).tolist() for k in scenario.Gains())
+    comparison = ComparisonScenario(trajectory=trajectory, q0=q0, duration=scenario.duration,
+                                    Kp=Kp, Kd=Kd)
+    options = dict(null_space=scenario.null_space,
+                   null_space_damping=scenario.null_space_damping,
+                   manipulability_gain=scenario.manipulability_gain,
+                   **scenario.controller_options)
+    if scenario.controller_mass_scale != 1.0:
+        options["controller_dynamics"] = robot.MakeDynamics(
+            mass_scale=scenario.controller_mass_scale)
+    return scenario, comparison, options

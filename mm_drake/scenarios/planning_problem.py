@@ -56,10 +56,12 @@ if TYPE_CHECKING:
 
     from mm_drake.planning import BaseGoal, EndEffectorGoal, Plan, PlanOptions
     from mm_drake.robots.robot import Robot
+    from mm_drake.scenarios.scenario import Scenario
     from mm_drake.scene import Scene
 
 __all__ = ["LoadPlanningProblem", "PLANNING_PROBLEMS", "PLANNING_PROBLEM_FIELDS",
-           "PlanningProblem", "PlanningProblemFromDict", "PlanningProblemNamed"]
+           "PlanTrackingController", "PlanTrackingScenario", "PlanningProblem",
+           "PlanningProblemFromDict", "PlanningProblemNamed", "TRACK_NATURAL_FREQUENCY"]
 
 #: The fields of a planning problem file and what each holds.
 PLANNING_PROBLEM_FIELDS = {
@@ -335,3 +337,36 @@ def PlanningProblemNamed(name: str) -> PlanningProblem:
                          f"{sorted(PLANNING_PROBLEMS)} (or give a planning problem file, "
                          ".toml or .yaml)")
     return PLANNING_PROBLEMS[name]()
+
+
+#: The gains of a plan tracked (:func:`PlanTrackingScenario`, ``mm-drake plan --track``): ω_n
+#: [rad/s] of K_p = ω_n² I, K_d = 2 ω_n I (the plan starts on its path, so the gains act only on
+#: what the plan's own rates leave; stiffer than the runs' 2 rad/s, as a plan at its limits
+#: leaves no time to catch up). The null space is the scenario's default: no null-space term
+#: follows the plan's own self-motion.
+TRACK_NATURAL_FREQUENCY = 10.0
+
+
+def PlanTrackingController(plan: Plan) -> str:
+    """The controller that tracks ``plan`` by default: the QP (keeping the plan's scene) if the
+    plan has obstacles, else the analytic law."""
+    return "qp" if plan.scene is not None and len(plan.scene) else "analytic"
+
+
+def PlanTrackingScenario(plan: Plan, plan_file: str, *, controller: str, settle: float = 1.0,
+                         scene_file: str | None = None) -> Scenario:
+    """The scenario that runs ``plan`` through ``controller`` (``"analytic"`` or ``"qp"``): its
+    trajectory the plan file ``plan_file`` (the kind ``"plan"``; a relative path is read from
+    the scenario file's folder), from the plan's start for its duration and ``settle`` s after,
+    critically damped at :data:`TRACK_NATURAL_FREQUENCY`, the limits of the description
+    warned of; ``scene_file``: the obstacles the QP keeps its distance from."""
+    from mm_drake.scenarios.scenario import Scenario
+
+    fields = {"robot": plan.robot_spec, "robot_options": dict(plan.robot_options),
+              "trajectory": {"kind": "plan", "file": plan_file},
+              "q0": tuple(plan.q[0]), "eta0": tuple(plan.eta[0]),
+              "duration": plan.duration + settle, "controller": controller,
+              "natural_frequency": TRACK_NATURAL_FREQUENCY, "limits": "warn"}
+    if scene_file is not None:
+        fields["scene"] = scene_file
+    return Scenario(**fields)
