@@ -15,7 +15,7 @@ DOC = ROOT.parent / "docs" / "architecture.md"
 
 def _Layers():
     """The table's parts, top first: the first backticked name of each row
-    (``mm_drake/codegen/`` -> ``codegen``, ``mm_drake/cli.py`` -> ``cli``), and the other
+    (``mm_drake/codegen/`` -> ``codegen``, ``mm_drake/files.py`` -> ``files``), and the other
     backticked module files of the same cell (``__main__.py``) in the same layer."""
     layers = []
     for line in DOC.read_text().splitlines():
