@@ -241,13 +241,13 @@ def _AssertCompilingLatexDocument(path, work):
 @pytest.fixture
 def no_work(monkeypatch):
     """Every command's expensive part fails the test if it is reached."""
-    from mm_drake import cli
+    from mm_drake.cli import runs
 
     def Forbidden(*args, **kwargs):
         raise AssertionError("the command started working before checking its outputs")
 
-    monkeypatch.setattr(cli, "_SimulateScenario", Forbidden)
-    monkeypatch.setattr(cli, "_PreparedRun", Forbidden)
+    monkeypatch.setattr(runs, "SimulateScenario", Forbidden)
+    monkeypatch.setattr(runs, "PreparedRun", Forbidden)
     monkeypatch.setattr("mm_drake.analysis.verification.RunChecks", Forbidden)
     monkeypatch.setattr("mm_drake.scenarios.paper_example.BuildPaperExample", Forbidden)
 
