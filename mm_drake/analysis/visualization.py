@@ -57,6 +57,7 @@ if TYPE_CHECKING:
     from mpl_toolkits.mplot3d import Axes3D
     from pydrake.systems.framework import System
 
+    from mm_drake.planning.plan import Plan
     from mm_drake.robots.robot import Robot
     from mm_drake.scene.scene import Scene
 
@@ -70,6 +71,7 @@ __all__ = [
     "RecordSceneAnimation",
     "SaveAnimationHtml",
     "SaveKinematicSketch",
+    "SavePlanAnimationHtml",
     "VisualPlant",
     "WriteAnimationHtml",
 ]
@@ -792,6 +794,26 @@ def SaveAnimationHtml(path: str | os.PathLike[str], times: npt.ArrayLike, q_samp
     running; a Meshcat passed in is left to its owner.
     """
     return WriteAnimationHtml(path, lambda: RecordMeshcatAnimation(times, q_samples, **options))
+
+
+#: Frames per second of a plan's recording (:func:`SavePlanAnimationHtml`).
+PLAN_ANIMATION_FPS = 64.0
+
+
+def SavePlanAnimationHtml(plan: Plan, path: str | os.PathLike[str],
+                          frames_per_second: float = PLAN_ANIMATION_FPS) -> Path:
+    """A plan (``mm_drake.planning.Plan``) recorded in Meshcat (:func:`SaveAnimationHtml`): its
+    state trajectory sampled at ``frames_per_second``, the end effector's path as the desired
+    one, the plan's scene. Returns the path."""
+    model = plan.robot.model
+    n = model.num_positions()
+    x = plan.StateTrajectory()
+    times = np.linspace(0.0, plan.duration, max(2, int(math.ceil(plan.duration
+                                                               * frames_per_second)) + 1))
+    q = np.array([x.value(t)[:n, 0] for t in times])
+    p_WE = np.array([np.asarray(model.CalcEndEffectorPose(qk).translation()) for qk in q])
+    return SaveAnimationHtml(path, times, q, robot=plan.robot, r_desired_path=p_WE,
+                             scene=plan.scene, frames_per_second=frames_per_second)
 
 
 def WriteAnimationHtml(path: str | os.PathLike[str],

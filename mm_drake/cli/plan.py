@@ -6,7 +6,6 @@ through a controller (``mm_drake.scenarios.planning_problem.PlanTrackingScenario
 from __future__ import annotations
 
 import argparse
-import math
 import os
 from pathlib import Path
 
@@ -195,33 +194,15 @@ def PlanCommand(args: argparse.Namespace) -> int:
 
         files += WritePlanFigures(plan, out)
     if html is not None:
-        files.append(_SavePlanAnimation(plan, html))
+        from mm_drake.analysis.visualization import SavePlanAnimationHtml
+
+        files.append(SavePlanAnimationHtml(plan, html))
     print(f"wrote {Count(len(files), 'file')} to {out}/" + (
         f" (the animation: {html})" if html is not None and html.parent != out else ""))
     if args.track:
         for line in _TrackPlan(plan, plan_path, out, args):
             print(line)
     return 0
-
-
-#: Frames per second of the plan's recording.
-PLAN_ANIMATION_FPS = 64.0
-
-
-def _SavePlanAnimation(plan, html: Path) -> Path:
-    """The plan recorded in Meshcat (``SaveAnimationHtml``): the state trajectory sampled at
-    the recording's rate, the end effector's path, the plan's scene."""
-    from mm_drake.analysis.visualization import SaveAnimationHtml
-
-    model = plan.robot.model
-    n = model.num_positions()
-    x = plan.StateTrajectory()
-    times = np.linspace(0.0, plan.duration, max(2, int(math.ceil(plan.duration
-                                                               * PLAN_ANIMATION_FPS)) + 1))
-    q = np.array([x.value(t)[:n, 0] for t in times])
-    p_WE = np.array([np.asarray(model.CalcEndEffectorPose(qk).translation()) for qk in q])
-    return SaveAnimationHtml(html, times, q, robot=plan.robot, r_desired_path=p_WE,
-                             scene=plan.scene, frames_per_second=PLAN_ANIMATION_FPS)
 
 
 def AddPlanParser(sub: argparse._SubParsersAction) -> None:
