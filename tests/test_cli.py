@@ -379,6 +379,27 @@ def test_the_paper_gains_do_not_warn(tmp_path, capsys):
     assert capsys.readouterr().err == ""
 
 
+def test_the_cost_model_says_which_runs_are_stiff():
+    """``ScenarioEvaluationCost``, what the stiffness warning reads: the paper's run is not
+    stiff, K_p = 1e6 over 2 s is (and over a small budget), a discrete controller has none."""
+    from dataclasses import replace
+
+    from mm_drake.robots import PioneerCyton5Dof
+    from mm_drake.scenarios.cost import DEFAULT_MAX_EVALUATIONS, ScenarioEvaluationCost
+    from mm_drake.scenarios.paper_example import PAPER_EXAMPLE
+
+    model = PioneerCyton5Dof().model
+    paper = PAPER_EXAMPLE.AsScenario()
+    cost = ScenarioEvaluationCost(model, paper)
+    assert not cost.Stiff(DEFAULT_MAX_EVALUATIONS)
+    assert cost.logged == 3.0 * paper.duration / paper.log_period
+    stiff = ScenarioEvaluationCost(model, replace(paper, Kp=1e6, Kd=4.0, natural_frequency=None,
+                                                  duration=2.0))
+    assert stiff.Stiff(DEFAULT_MAX_EVALUATIONS) and stiff.estimate > 1e6
+    assert f"{stiff.fastest_rate:.3g}" == "1e+03" and f"{stiff.damping_ratio:.2g}" == "0.002"
+    assert ScenarioEvaluationCost(model, replace(paper, control_period=1e-3)) is None
+
+
 def test_cost_estimate_is_within_a_factor_two_of_the_measured_cost():
     from mm_drake.control.gains import PredictedTaskEigenvalues
     from mm_drake.robots import PioneerCyton5Dof

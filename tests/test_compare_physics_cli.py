@@ -78,3 +78,17 @@ def test_compare_physics_defaults():
     args = BuildParser().parse_args(["compare-physics"])
     assert (args.robot, args.mu, args.time_step, args.approximation, args.duration) == (
         "pioneer", 1.0, 1e-3, "sap", 10.0)
+
+
+def test_the_library_refuses_a_robot_without_a_wheel_level_model():
+    """``mm_drake.robots.MakeWheelLevelRobot``: the same refusal from Python, worded for its
+    own purpose (compare-physics gives its own)."""
+    from mm_drake.robots import MakeWheelLevelRobot
+
+    with pytest.raises(ValueError, match=r"the preset 'pr2' has no wheel-level model; the wheel "
+                                         r"level \(the wheels' angles in q") as info:
+        MakeWheelLevelRobot("pr2")
+    assert "the presets pioneer and tiago, or a robot file with base = 'differential_drive'" \
+        in str(info.value)
+    with pytest.raises(ValueError, match=r"^the preset 'pr2' has no wheel-level model; a twin"):
+        MakeWheelLevelRobot("pr2", purpose="a twin")
