@@ -38,10 +38,9 @@ def test_verify_table(capsys):
 
 
 def test_verify_exit_status_is_nonzero_when_a_check_fails(capsys, monkeypatch):
-    from mm_drake import cli
     from mm_drake.analysis.verification import CheckResult
 
-    monkeypatch.setattr(cli, "_RunChecks", lambda model, quick: [
+    monkeypatch.setattr("mm_drake.analysis.verification.RunChecks", lambda model, quick: [
         CheckResult("ok", 0.0, 1.0, 1, "x"), CheckResult("broken", 2.0, 1.0, 1, "x")])
     assert main(["verify"]) == 1
     assert "FAILED: broken" in capsys.readouterr().out
@@ -243,14 +242,14 @@ def _AssertCompilingLatexDocument(path, work):
 @pytest.fixture
 def no_work(monkeypatch):
     """Every command's expensive part fails the test if it is reached."""
-    from mm_drake import cli
+    from mm_drake.cli import runs
 
     def Forbidden(*args, **kwargs):
         raise AssertionError("the command started working before checking its outputs")
 
-    monkeypatch.setattr(cli, "_SimulateScenario", Forbidden)
-    monkeypatch.setattr(cli, "_PreparedRun", Forbidden)
-    monkeypatch.setattr(cli, "_RunChecks", Forbidden)
+    monkeypatch.setattr(runs, "SimulateScenario", Forbidden)
+    monkeypatch.setattr(runs, "PreparedRun", Forbidden)
+    monkeypatch.setattr("mm_drake.analysis.verification.RunChecks", Forbidden)
 
 
 def _BadFolders(tmp_path):
@@ -380,10 +379,31 @@ def test_the_paper_gains_do_not_warn(tmp_path, capsys):
     assert capsys.readouterr().err == ""
 
 
+def test_the_cost_model_says_which_runs_are_stiff():
+    """``ScenarioEvaluationCost``, what the stiffness warning reads: the paper's run is not
+    stiff, K_p = 1e6 over 2 s is (and over a small budget), a discrete controller has none."""
+    from dataclasses import replace
+
+    from mm_drake.robots import PioneerCyton5Dof
+    from mm_drake.scenarios.cost import DEFAULT_MAX_EVALUATIONS, ScenarioEvaluationCost
+    from mm_drake.scenarios.paper_example import PAPER_EXAMPLE
+
+    model = PioneerCyton5Dof().model
+    paper = PAPER_EXAMPLE
+    cost = ScenarioEvaluationCost(model, paper)
+    assert not cost.Stiff(DEFAULT_MAX_EVALUATIONS)
+    assert cost.logged == 3.0 * paper.duration / paper.log_period
+    stiff = ScenarioEvaluationCost(model, replace(paper, Kp=1e6, Kd=4.0, natural_frequency=None,
+                                                  duration=2.0))
+    assert stiff.Stiff(DEFAULT_MAX_EVALUATIONS) and stiff.estimate > 1e6
+    assert f"{stiff.fastest_rate:.3g}" == "1e+03" and f"{stiff.damping_ratio:.2g}" == "0.002"
+    assert ScenarioEvaluationCost(model, replace(paper, control_period=1e-3)) is None
+
+
 def test_cost_estimate_is_within_a_factor_two_of_the_measured_cost():
-    from mm_drake.cli import EstimateEvaluations
     from mm_drake.control.gains import PredictedTaskEigenvalues
     from mm_drake.robots import PioneerCyton5Dof
+    from mm_drake.scenarios.cost import EstimateEvaluations
     from mm_drake.scenarios.paper_example import PAPER_EXAMPLE as C
     from mm_drake.systems.closed_loop import BuildClosedLoop, Simulate
 
@@ -627,8 +647,8 @@ def test_latex_document_escapes_the_model_name_and_compiles(tmp_path):
 def test_robot_argument_maps_presets_and_robot_files(tmp_path):
     from cartbot import CartbotUrdf
 
-    from mm_drake.cli import BuildParser, MakeRobot
-    from mm_drake.robots import PioneerCyton5Dof, UrdfRobot
+    from mm_drake.cli import BuildParser
+    from mm_drake.robots import MakeRobot, PioneerCyton5Dof, UrdfRobot
 
     assert BuildParser().parse_args(["verify", "--preset", "tiago"]).robot == "tiago"
     assert BuildParser().parse_args(["simulate", "--robot", "x.toml"]).robot == "x.toml"
