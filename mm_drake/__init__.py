@@ -132,9 +132,9 @@ _EXPORTS = {
     "FormatModel": "mm_drake.analysis.printing",
     "WritePaperFigures": "mm_drake.analysis.plots",
     "PlotJointLimits": "mm_drake.analysis.plots",
-    "DrawKinematicSketch": "mm_drake.analysis.visualization",
+    "DrawKinematicSketch": "mm_drake.analysis.sketch",
     "BasePlacementMap": "mm_drake.analysis.placement",
-    "SaveAnimationHtml": "mm_drake.analysis.visualization",
+    "SaveAnimationHtml": "mm_drake.analysis.animation",
     # wheels, actuator limits, the contact twin
     "DifferentialDriveWheelBase": "mm_drake.kinematics.wheel_base",
     "ActuatorLimits": "mm_drake.dynamics.limits",

@@ -113,9 +113,9 @@ def test_the_qp_and_the_sampled_law_agree_where_nothing_binds(composed_file, tmp
 
 def test_animate_draws_the_scene(composed_file, wall_scene, tmp_path, capsys, monkeypatch):
     """animate --controller qp --scene: the obstacles are in the recorded Meshcat tree."""
-    from mm_drake.analysis import visualization
+    from mm_drake.analysis import animation
 
-    record = visualization.RecordMeshcatAnimation
+    record = animation.RecordMeshcatAnimation
     seen = []
 
     def Checked(*args, **kwargs):
@@ -123,7 +123,7 @@ def test_animate_draws_the_scene(composed_file, wall_scene, tmp_path, capsys, mo
         seen.append(meshcat.HasPath("/drake/visualizer/wall/wall_box"))
         return meshcat, html
 
-    monkeypatch.setattr(visualization, "RecordMeshcatAnimation", Checked)
+    monkeypatch.setattr(animation, "RecordMeshcatAnimation", Checked)
     html = tmp_path / "a.html"
     assert main(["animate", "--robot", str(composed_file), "--controller", "qp", "--scene",
                  str(wall_scene), "--duration", "0.2", "--html", str(html)]) == 0

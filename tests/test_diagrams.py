@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-from mm_drake.analysis.visualization import NormalizeGraphvizIds
+from mm_drake.analysis.graphviz import NormalizeGraphvizIds
 from mm_drake.scenarios.paper_example import PAPER_EXAMPLE
 
 DIAGRAMS = Path(__file__).resolve().parents[1] / "diagrams"

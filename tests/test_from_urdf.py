@@ -447,7 +447,7 @@ def test_visual_geometry_for_meshcat(tiago, caplog):
     assert all(inspector.GetProperties(g, Role.kIllustration) is not None for g in visuals)
     assert plant.num_positions() == 11
 
-    from mm_drake.analysis.visualization import RecordMeshcatAnimation
+    from mm_drake.analysis.animation import RecordMeshcatAnimation
 
     times = np.linspace(0.0, 0.5, 3)
     Q = np.zeros((3, 11))

@@ -298,7 +298,7 @@ def test_add_to_plant_refuses_a_finalized_plant_or_no_scene_graph(table_scene):
 def test_meshcat_animation_draws_the_scene(robot, table_scene):
     from pydrake.geometry import SceneGraph
 
-    from mm_drake.analysis.visualization import RecordMeshcatAnimation, VisualPlant
+    from mm_drake.analysis.animation import RecordMeshcatAnimation, VisualPlant
 
     scene_graph = SceneGraph()
     plant = VisualPlant(robot, scene_graph, table_scene)

@@ -1,4 +1,5 @@
-"""mm_drake.analysis.visualization: the kinematic sketch, the Meshcat animation, Graphviz diagrams.
+"""mm_drake.analysis.sketch, animation and graphviz: the kinematic sketch, the Meshcat animation,
+Graphviz diagrams.
 
 The sketch is checked against the model itself: every triad starts at the frame's origin from
 ``CalcFramePoses`` and points along the frame's axes, and every joint axis is the axis column of
@@ -25,15 +26,13 @@ from matplotlib.image import imread
 from pydrake.geometry import Meshcat, MeshcatParams
 from pydrake.systems.framework import DiagramBuilder
 
-from mm_drake.analysis.visualization import (
+from mm_drake.analysis.animation import (
     MESHCAT_PATHS_PREFIX,
-    BaseFootprint,
-    DiagramToGraphviz,
-    DrawKinematicSketch,
     RecordMeshcatAnimation,
     SaveAnimationHtml,
-    SaveKinematicSketch,
 )
+from mm_drake.analysis.graphviz import DiagramToGraphviz
+from mm_drake.analysis.sketch import BaseFootprint, DrawKinematicSketch, SaveKinematicSketch
 from mm_drake.dynamics.multibody_plant import AddMobileManipulatorToBuilder
 from mm_drake.kinematics.chain import PRISMATIC
 from mm_drake.robots.pioneer_cyton import PIONEER_CYTON_5DOF_URDF, PioneerCyton5Dof

@@ -194,7 +194,7 @@ def PlanCommand(args: argparse.Namespace) -> int:
 
         files += WritePlanFigures(plan, out)
     if html is not None:
-        from mm_drake.analysis.visualization import SavePlanAnimationHtml
+        from mm_drake.analysis.animation import SavePlanAnimationHtml
 
         files.append(SavePlanAnimationHtml(plan, html))
     print(f"wrote {Count(len(files), 'file')} to {out}/" + (

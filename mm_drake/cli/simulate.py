@@ -52,7 +52,8 @@ def DiagramCommand(args: argparse.Namespace) -> int:
     for path in (out / names[0], out / names[1]):  # a plain stem cannot leave --out
         if path.resolve().parent != out.resolve():
             raise CommandError(f"--name {args.name!r} would write outside --out")
-    from mm_drake.analysis.visualization import DiagramToGraphviz, SaveKinematicSketch
+    from mm_drake.analysis.graphviz import DiagramToGraphviz
+    from mm_drake.analysis.sketch import SaveKinematicSketch
     from mm_drake.kinematics.chain import SerialChain
     from mm_drake.robots import PioneerCyton5Dof
 
@@ -88,7 +89,7 @@ def AnimateCommand(args: argparse.Namespace) -> int:
         out = PrepareFolder(args.out, "--out")
         CheckTargets(out, ["animation.html"], "--out")
         html = out / "animation.html"
-    from mm_drake.analysis.visualization import SaveAnimationHtml
+    from mm_drake.analysis.animation import SaveAnimationHtml
 
     run, closed_loop, result = runs.SimulateScenario("animate", args, progress_bar=False)
     scene = None

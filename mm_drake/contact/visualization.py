@@ -18,7 +18,7 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import DiagramBuilder
 
-from mm_drake.analysis.visualization import (
+from mm_drake.analysis.animation import (
     AddPositionsSource,
     RecordSceneAnimation,
     VisualPlant,

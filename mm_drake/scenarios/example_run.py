@@ -107,7 +107,7 @@ def RunExample(scenario: Scenario, out_dir: str | os.PathLike[str], name: str, *
     result = scenario.RunClosedLoop(closed_loop, progress=progress)
     files = WriteRunFiles(closed_loop, result, out, name, figures=figures, save_data=save_data)
     if animation:
-        from mm_drake.analysis.visualization import SaveAnimationHtml
+        from mm_drake.analysis.animation import SaveAnimationHtml
 
         files.append(SaveAnimationHtml(out / f"{name}.html", result.times, result.q,
                                        robot=closed_loop.robot,

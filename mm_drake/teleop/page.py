@@ -2,7 +2,7 @@
 
 Shown (Drake's ``Meshcat``, served on the loopback interface):
 
-- the robot's visual geometry (its description's meshes, ``analysis.visualization.VisualPlant``)
+- the robot's visual geometry (its description's meshes, ``analysis.animation.VisualPlant``)
   at the simulated q, and a scene's obstacles;
 - three frames as triads (x red, y green, z blue): the **target** the user moves (large,
   translucent, under ``/teleop/target``), the **desired** pose the controller tracks (the
@@ -172,7 +172,7 @@ class TeleopPage:
                  scene: Scene | None = None,
                  constraint_names: Sequence[str] | None = None,
                  focus: Sequence[Sequence[float]] = ()) -> None:
-        from mm_drake.analysis.visualization import VisualPlant
+        from mm_drake.analysis.animation import VisualPlant
 
         if not isinstance(meshcat, Meshcat):
             raise ValueError(f"meshcat must be a pydrake.geometry.Meshcat; got "

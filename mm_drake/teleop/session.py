@@ -479,9 +479,9 @@ class TeleopSession:
         return files
 
     def SaveHtml(self, path: str | os.PathLike[str]) -> Path:
-        """A self-contained Meshcat recording of the session (``analysis.visualization``'s
+        """A self-contained Meshcat recording of the session (``analysis.animation``'s
         animation: the robot, the scene, the desired and actual end-effector paths)."""
-        from mm_drake.analysis.visualization import SaveAnimationHtml
+        from mm_drake.analysis.animation import SaveAnimationHtml
 
         result = self.Result()
         if len(result.times) < 2:
