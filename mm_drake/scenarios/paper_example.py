@@ -52,8 +52,8 @@ top speed; the largest force is the 17 N push at t = 0.
 Wiring: the desired posture reaches the controller through ONE stacked port [r_d; ṙ_d; r̈_d]
 (``desired_input="stacked"``) rather than the three ports r_d, rdot_d, rddot_d: the same numbers
 (the closed loop is bit for bit the same, tested) for one port read and one source callback per
-evaluation instead of three, 5-7 % of a closed-loop derivative evaluation
-(``benchmarks/bench_closed_loop.py``). The source still has the three separate outputs, which
+evaluation instead of three (what it saves: ``benchmarks/bench_closed_loop.py``, the variant
+"separate"). The source still has the three separate outputs, which
 the loggers record.
 """
 

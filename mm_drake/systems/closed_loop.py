@@ -275,8 +275,9 @@ def BuildClosedLoop(robot: Robot, trajectory: Trajectory, Kp: npt.ArrayLike, Kd:
             cost a little per derivative evaluation, their events being scheduled at every step).
         desired_input: ``"separate"`` (default: the source's r_d, rdot_d, rddot_d ports feed
             the controller's) or ``"stacked"`` (its ``desired`` port feeds the controller's
-            single ``desired`` input: ~16 % cheaper per evaluation, see
-            ``mm_drake.systems.controller.DESIRED_INPUTS``).
+            single ``desired`` input: two port reads and two source callbacks fewer per
+            evaluation, ``mm_drake.systems.controller.DESIRED_INPUTS``; what that saves is
+            ``benchmarks/bench_closed_loop.py``'s to say).
         controller: ``"analytic"`` (default: eqs. 9-11, ``TaskSpaceController``; with
             ``control_period``, sampled at that period: ``SampledTaskSpaceController``) or
             ``"qp"`` (the whole-body QP, ``QpTaskSpaceController``: eqs. 9-11 as the closest
