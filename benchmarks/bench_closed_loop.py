@@ -14,7 +14,7 @@ Prints, all measured in this one process (section 3 in fresh child processes):
 
    - "no loggers": the diagram without logger systems (``log_period=None``): the pure cost of
      the closed loop's dynamics (plant, controller, desired posture, integrator). This is the
-     number the 6x target is about;
+     number the target (at most 3x native) is about;
    - "idle loggers": the loggers (state and desired posture) with a period of the whole run
      (loggers that never sample still schedule events at every step);
    - "separate": no loggers, with the three desired-posture ports instead of the stacked one;
@@ -518,7 +518,7 @@ def main(argv=None):
 
     print("2. Results")
     PrintResults(bench, duration, args.repeats, VARIANTS)
-    print("   (target: 'no loggers' ratio <= 6)\n")
+    print("   (target: 'no loggers' ratio <= 3; at most 4.5 with drake 1.51)\n")
 
     if not args.no_build:
         print(f"3. Build time, cold, {args.build_repeats} fresh processes (median [range]): "
