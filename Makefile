@@ -21,7 +21,7 @@ demo: $(STAMP)
 	$(VENV)/bin/mm-drake demo --out $(OUT)
 
 test: $(STAMP)
-	$(VENV)/bin/python -m pytest -q
+	$(VENV)/bin/python -m pytest -q -n auto
 
 benchmark: $(STAMP)
 	$(VENV)/bin/python benchmarks/bench_closed_loop.py
