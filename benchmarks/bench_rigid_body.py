@@ -42,7 +42,7 @@ ROBOTS = {"pioneer": PioneerCyton5Dof, "tiago": Tiago}
 def Accuracy(mb: MultibodyDynamics, samples: int = 50) -> tuple[float, float]:
     """Largest relative difference of D and of b from Drake's over random states."""
     tree = mb.rigid_body_tree
-    n = mb.num_positions
+    n = mb.num_positions()
     rng = np.random.default_rng(1)
     ws = mb.CreateWorkspace()
     worst_D = worst_b = 0.0
@@ -63,7 +63,7 @@ def Row(label: str, drake_us: float, tree_us: float) -> str:
 def Bench(name: str, repeats: int) -> None:
     robot = ROBOTS[name]()
     nominal = robot.MakeMultibodyDynamics()
-    n = nominal.num_positions
+    n = nominal.num_positions()
     drake = MultibodyDynamics(nominal.plant, end_effector=nominal.end_effector,
                               position_order=nominal.position_order, rigid_body_terms="drake")
     print(f"\n{robot.model.name}: n = {n}, {nominal.plant.num_bodies() - 1} bodies, gravity does "

@@ -141,7 +141,7 @@ def test_planar_joint_conventions(tiago):
     frame, world = root.body_frame(), plant.world_frame()
     rng = np.random.default_rng(11)
     for q in V.RandomConfigurations(tiago.model, 30, seed=12):
-        x_plant = np.zeros(2 * mb.num_positions)
+        x_plant = np.zeros(2 * mb.num_positions())
         x_plant[:11][list(mb.position_order)] = q
         x_plant[11:][list(mb.position_order)] = rng.uniform(-1, 1, 11)
         plant.SetPositionsAndVelocities(context, x_plant)
@@ -208,7 +208,7 @@ def test_one_pass_inverse_dynamics_has_gravity_and_no_joint_damping(tiago, ridge
         ws, two_pass = mb.CreateWorkspace(), mb.CreateWorkspace()
         assert ws.gravity_forces is not None
         two_pass.gravity_forces = None
-        n = mb.num_positions
+        n = mb.num_positions()
         for q in V.RandomConfigurations(robot.model, 10, seed=22):
             qdot, qddot = rng.uniform(-1, 1, n), rng.uniform(-1, 1, n)
             x = [*q, *qdot]

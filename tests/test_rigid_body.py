@@ -85,8 +85,8 @@ def test_mass_matrix_and_inverse_dynamics_equal_drakes(robot_dynamics):
     differently from its plant)."""
     name, mb = robot_dynamics
     tree = mb.rigid_body_tree
-    n = mb.num_positions
-    assert tree.num_positions == n
+    n = mb.num_positions()
+    assert tree.num_positions() == n
     assert sorted(m.coordinate for m in tree.mobilizers) == list(range(n))
     assert {m.name for m in tree.mobilizers} == set(mb.joint_names)
     plant, order = mb.plant, np.array(mb.position_order)
@@ -128,7 +128,7 @@ def test_autodiff_derivatives_equal_drakes_autodiff_plant(tiago_dynamics):
     ``MultibodyPlant_[AutoDiffXd]``: values and all 3n partial derivatives of D and b."""
     mb = tiago_dynamics
     tree = mb.rigid_body_tree
-    n = mb.num_positions
+    n = mb.num_positions()
     plant = mb.plant.ToAutoDiffXd()
     context = _DrakeWithoutDamping(plant)
     forces = MultibodyForces_[AutoDiffXd](plant)
@@ -162,7 +162,7 @@ def test_symbolic_tree_evaluates_to_the_float_one():
     the float tree's (the same operations; Drake's symbolic evaluation may reorder sums)."""
     mb = PioneerCyton5Dof().MakeMultibodyDynamics()
     tree = mb.rigid_body_tree
-    n = tree.num_positions
+    n = tree.num_positions()
     variables = [Variable(f"{c}{i}") for c in "qva" for i in range(n)]
     z = [Expression(x) for x in variables]
     D, b = tree.MassMatrixAndInverseDynamics(z[:n], z[n:2 * n], z[2 * n:], SYMBOLIC)
@@ -183,7 +183,7 @@ def test_generated_functions_equal_the_generic_tree_bit_for_bit(compiled):
         tree = make().MakeMultibodyDynamics().rigid_body_tree
         # A tree of its own: generated functions are cached per tree.
         tree = RigidBodyTree(tree.mobilizers, tree.gravity_vector)
-        n = tree.num_positions
+        n = tree.num_positions()
         with UseCompiledCode(compiled):
             functions = {g: (tree.MassMatrixAndInverseDynamicsFunction(g),
                              tree.InverseDynamicsFunction(g)) for g in (True, False)}
@@ -214,7 +214,7 @@ def test_reflected_inertia_as_drake_has_it():
     assert sum(v > 0.0 for v in reflected.values()) == plant.num_actuators()
     with_rotors = MultibodyDynamics(plant, end_effector=mb.end_effector,
                                     position_order=mb.position_order, rigid_body_terms="drake")
-    for q, v, vdot in _States(mb.num_positions, 4, seed=13):
+    for q, v, vdot in _States(mb.num_positions(), 4, seed=13):
         D, b = tree.MassMatrixAndInverseDynamics(q.tolist(), v.tolist(), vdot.tolist(), FLOAT)
         D_drake = with_rotors.CalcMassMatrix(q)
         assert _Relative(D, D_drake) < RTOL
@@ -237,7 +237,7 @@ def test_hot_paths_use_the_tree_with_the_mass_scale_at_run_time(tiago_dynamics):
     drake = MultibodyDynamics(mb.plant, end_effector=mb.end_effector,
                               position_order=mb.position_order, rigid_body_terms="drake")
     assert drake.generated_code_key != mb.generated_code_key
-    n = mb.num_positions
+    n = mb.num_positions()
     ws, ws_scaled = mb.CreateWorkspace(), scaled.CreateWorkspace()
     for q, v, vdot in _States(n, 4, seed=17):
         x, a = q.tolist() + v.tolist(), vdot.tolist()
@@ -293,7 +293,7 @@ def test_bad_trees_and_plants_are_refused(tiago_dynamics):
     with pytest.raises(ValueError, match=r"MultibodyPlant_\[float\]; got"):
         RigidBodyTree.FromPlant(mb.plant.ToAutoDiffXd())
     with pytest.raises(ValueError, match="position_order must be a permutation"):
-        RigidBodyTree.FromPlant(mb.plant, [0] * mb.num_positions)
+        RigidBodyTree.FromPlant(mb.plant, [0] * mb.num_positions())
     with pytest.raises(ValueError, match="needs at least one mobilizer"):
         RigidBodyTree([])
     with pytest.raises(ValueError, match=r"mobilizer 1 .*parent must be -1 .* got 1"):

@@ -91,7 +91,7 @@ def _CheckSymbolicDynamicsWork(dynamics) -> None:
     from importlib.metadata import version
 
     try:
-        dynamics.CalcMassMatrix(np.zeros(dynamics.num_positions))
+        dynamics.CalcMassMatrix(np.zeros(dynamics.num_positions()))
     except RuntimeError as err:
         if "Division by zero" not in str(err):
             raise
@@ -246,7 +246,6 @@ class MultibodyDynamics:
         """The MultibodyPlant (shared, never modified: evaluation state lives in workspaces)."""
         return self._plant
 
-    @property
     def num_positions(self) -> int:
         """n, the size of q and of q̇."""
         return self._n

@@ -370,11 +370,11 @@ class ReducedDynamics:
         if not isinstance(dynamics, MultibodyDynamics):
             raise ValueError(
                 f"dynamics must be a MultibodyDynamics; got {type(dynamics).__name__}")
-        if dynamics.num_positions != model.num_positions():
+        if dynamics.num_positions() != model.num_positions():
             raise ValueError(
                 f"the model has n = {model.num_positions()} positions "
                 f"{list(model.position_names())} but the MultibodyPlant has "
-                f"{dynamics.num_positions} {list(dynamics.joint_names)}; use the dynamics of "
+                f"{dynamics.num_positions()} {list(dynamics.joint_names)}; use the dynamics of "
                 "the same robot"
             )
         self._model = model

@@ -267,7 +267,6 @@ class RigidBodyTree:
         """The mobilizers, each parent before its children."""
         return self._mobilizers
 
-    @property
     def num_positions(self) -> int:
         """n, the size of q, v and v̇ (one coordinate per mobilizer)."""
         return self._n
@@ -726,7 +725,7 @@ def _CheckAgainstPlant(tree: RigidBodyTree, plant, position_order, samples: int 
     """Refuses a tree whose D or b differs from Drake's beyond CHECK_RELATIVE_TOLERANCE: b
     against Drake's inverse dynamics with no applied force minus its gravity generalized
     forces τ_g (no other force element, no joint damping: eq. 7 has none)."""
-    n = tree.num_positions
+    n = tree.num_positions()
     order = np.arange(n) if position_order is None else np.asarray(position_order)
     to_plant = np.argsort(order)
     context = plant.CreateDefaultContext()
