@@ -10,6 +10,7 @@ closed form for each case below (the lemniscate's yaw: from its symbolic derivat
 
 import copy
 import math
+import re
 
 import numpy as np
 import pytest
@@ -469,3 +470,26 @@ _INF, _NAN = float("inf"), float("nan")
 def test_invalid_input_is_a_value_error_naming_it(make, match):
     with pytest.raises(ValueError, match=match):
         make()
+
+
+@pytest.mark.parametrize("t", ["soon", None, float("nan")])
+def test_a_time_that_is_no_number_is_refused_by_name(t):
+    """The closed forms' fast paths and EvalDesired on any Drake trajectory: a time that is not
+    a real number is a ValueError naming the trajectory and the value, not a TypeError from a
+    comparison."""
+    from pydrake.trajectories import PiecewisePolynomial
+
+    from mm_drake.trajectories import Circle, EvalDesired, PoseCircle
+
+    circle = Circle([0.0, 0.0], 1.0, 20.0, duration=5.0)
+    pose = PoseCircle([0.0, 0.0, 0.5], 0.3, 10.0, duration=5.0)
+    drake = PiecewisePolynomial.FirstOrderHold([0.0, 1.0], np.zeros((3, 2)))
+    message = ("time t = nan is not a number" if isinstance(t, float) else
+               r"time must be a real number \(s\); got " + re.escape(repr(t)))
+    for call, owner in ((lambda: circle.EvalStacked(t), "Circle"),
+                        (lambda: pose.EvalStacked(t), "PoseCircle"),
+                        (lambda: EvalDesired(circle, t), "Circle"),
+                        (lambda: EvalDesired(drake, t), "EvalDesired")):
+        with pytest.raises(ValueError, match=message) as err:
+            call()
+        assert owner in str(err.value)

@@ -12,7 +12,8 @@ from pydrake.trajectories import Trajectory
 
 from mm_drake.validation import FiniteVector, Positive
 
-__all__ = ["TIME_TOLERANCE", "DesiredTrajectory", "EndTime", "FormatNumber", "TrajectoryVector"]
+__all__ = ["TIME_TOLERANCE", "CheckedTime", "DesiredTrajectory", "EndTime", "FormatNumber",
+           "TrajectoryVector"]
 
 #: Relative tolerance on a span's ends: a time within it of an end counts as the end (see
 #: :mod:`mm_drake.trajectories`).
@@ -63,6 +64,18 @@ def FormatNumber(x: float) -> str:
 
 # --------------------------------------------------------------------------------------------
 # Base class.
+
+
+def CheckedTime(owner: str, t: object) -> float:
+    """``t`` as a float; a ValueError naming ``owner`` for what is not a real number or is NaN
+    (a trajectory's time argument)."""
+    try:
+        t = float(t)
+    except (TypeError, ValueError):
+        raise ValueError(f"{owner}: time must be a real number (s); got {t!r}") from None
+    if math.isnan(t):
+        raise ValueError(f"{owner}: time t = nan is not a number")
+    return t
 
 
 class DesiredTrajectory(Trajectory):
@@ -147,7 +160,11 @@ class DesiredTrajectory(Trajectory):
     def _eval3(self, t):
         """``(r_d, ṙ_d, r̈_d)`` at time t as three 1-D float arrays; see
         :func:`~mm_drake.trajectories.EvalDesired`."""
-        if self._start <= t <= self._end and not self._order:
+        try:
+            inside = self._start <= t <= self._end and not self._order
+        except TypeError:  # not a number: _Resolve names it
+            inside = False
+        if inside:
             a, b, c = self._Eval3Inside(t)
             return np.array(a, dtype=float), np.array(b, dtype=float), np.array(c, dtype=float)
         t, held = self._Resolve(t)
@@ -169,10 +186,11 @@ class DesiredTrajectory(Trajectory):
         """[r_d; ṙ_d; r̈_d] at time t as one list of 3p floats (the desired-posture source's
         fast path: no arrays); the same values and checks as
         :func:`~mm_drake.trajectories.EvalDesired`."""
-        if self._start <= t <= self._end and not self._order:
-            a, b, c = self._Eval3Inside(t)
-        else:
-            a, b, c = self._eval3(t)
+        try:
+            inside = self._start <= t <= self._end and not self._order
+        except TypeError:  # not a number: the checked path names it
+            inside = False
+        a, b, c = self._Eval3Inside(t) if inside else self._eval3(t)
         return [*a, *b, *c]
 
     def _EvalOrder(self, t, n):
@@ -188,12 +206,7 @@ class DesiredTrajectory(Trajectory):
 
     def _Resolve(self, t):
         """Checks t against the span: returns (time to evaluate at, held?) or raises."""
-        try:
-            t = float(t)
-        except (TypeError, ValueError):
-            raise ValueError(f"{self!r}: time must be a real number (s); got {t!r}") from None
-        if math.isnan(t):
-            raise ValueError(f"{self!r}: time t = nan is not a number")
+        t = CheckedTime(repr(self), t)
         start, end = self._start, self._end
         if start <= t <= end:
             return t, False

@@ -4,12 +4,10 @@ a plain Drake ``Trajectory``'s value and derivatives, with the span checked alik
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from pydrake.trajectories import Trajectory
 
-from mm_drake.trajectories.base import TIME_TOLERANCE, DesiredTrajectory
+from mm_drake.trajectories.base import TIME_TOLERANCE, CheckedTime, DesiredTrajectory
 
 __all__ = ["EvalDesired"]
 
@@ -42,13 +40,12 @@ def _EvalDrakeTrajectory(traj, t):
             f"EvalDesired: traj must be a pydrake.trajectories.Trajectory; got {type(traj)!r}"
         )
     start, end = traj.start_time(), traj.end_time()
-    if not start <= t <= end:
-        try:
-            t = float(t)
-        except (TypeError, ValueError):
-            raise ValueError(f"EvalDesired: time must be a real number (s); got {t!r}") from None
-        if math.isnan(t):
-            raise ValueError(f"EvalDesired: time t = nan is not a number ({traj!r})")
+    try:
+        inside = start <= t <= end
+    except TypeError:  # not a number: the checks below name it
+        inside = False
+    if not inside:
+        t = CheckedTime(f"EvalDesired ({traj!r})", t)
         tolerance = TIME_TOLERANCE * max(1.0, abs(t))
         if start - tolerance <= t < start:
             t = start

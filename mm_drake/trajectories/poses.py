@@ -240,7 +240,11 @@ class PoseTrajectory(DesiredTrajectory):
         return v[:6], v[6:12], v[12:]
 
     def EvalStacked(self, t: float) -> list:
-        if self._start <= t <= self._end and not self._order:
+        try:
+            inside = self._start <= t <= self._end and not self._order
+        except TypeError:  # not a number: the checked path names it
+            inside = False
+        if inside:
             return list(self.StackedRowsFunction()((t,)))
         return super().EvalStacked(t)
 
