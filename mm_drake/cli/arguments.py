@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, NoReturn
 from mm_drake.scenarios.cost import DEFAULT_MAX_EVALUATIONS
 
 if TYPE_CHECKING:
-    from collections.abc import Sequence
+    from collections.abc import Callable, Sequence
 
     from mm_drake.scenarios.scenario import Scenario
 
@@ -59,30 +59,31 @@ def PositiveFloat(text: str) -> float:
     return value
 
 
-def RelativeAccuracy(text: str) -> float:
-    """The integrator's relative accuracy, in (0, :data:`LOOSEST_ACCURACY`]."""
+def _Number(text: str, convert: type, accepted: Callable[[float], bool],
+            expected: str) -> float:
+    """``convert(text)`` if ``accepted`` says yes (NaN where it is no number), else the
+    argparse error "expected <expected>; got <text>"."""
     try:
-        value = float(text)
+        value = convert(text)
     except ValueError:
         value = math.nan
-    if not (0.0 < value <= LOOSEST_ACCURACY):
-        raise argparse.ArgumentTypeError(
-            f"expected the integrator's relative accuracy, a number in (0, {LOOSEST_ACCURACY:g}]"
-            f" (e.g. 1e-6; looser than {LOOSEST_ACCURACY:g} is not used by Drake's "
-            f"integrators); got {text!r}")
+    if not accepted(value):
+        raise argparse.ArgumentTypeError(f"expected {expected}; got {text!r}")
     return value
+
+
+def RelativeAccuracy(text: str) -> float:
+    """The integrator's relative accuracy, in (0, :data:`LOOSEST_ACCURACY`]."""
+    return _Number(text, float, lambda v: 0.0 < v <= LOOSEST_ACCURACY,
+                   f"the integrator's relative accuracy, a number in (0, {LOOSEST_ACCURACY:g}] "
+                   f"(e.g. 1e-6; looser than {LOOSEST_ACCURACY:g} is not used by Drake's "
+                   "integrators)")
 
 
 def PositiveCount(text: str) -> int:
     """A whole number >= 1, also written as a float (``5e5``)."""
-    try:
-        value = float(text)
-    except ValueError:
-        value = math.nan
-    if not (math.isfinite(value) and value >= 1 and value == int(value)):
-        raise argparse.ArgumentTypeError(f"expected a whole number >= 1 (e.g. 500000 or 5e5); "
-                                         f"got {text!r}")
-    return int(value)
+    return int(_Number(text, float, lambda v: math.isfinite(v) and v >= 1 and v == int(v),
+                       "a whole number >= 1 (e.g. 500000 or 5e5)"))
 
 
 def Gains(text: str) -> float | list[float]:
@@ -98,37 +99,18 @@ def Gains(text: str) -> float | list[float]:
 
 def Port(text: str) -> int:
     """A port number in [0, 65535] (0: any free port)."""
-    try:
-        value = int(text)
-    except ValueError:
-        value = -1
-    if not 0 <= value <= 65535:
-        raise argparse.ArgumentTypeError(f"expected a port number in [0, 65535] (0: any free "
-                                         f"port); got {text!r}")
-    return value
+    return _Number(text, int, lambda v: 0 <= v <= 65535,
+                   "a port number in [0, 65535] (0: any free port)")
 
 
 def NonNegativeFloat(text: str) -> float:
     """A finite number >= 0."""
-    try:
-        value = float(text)
-    except ValueError:
-        value = math.nan
-    if not (0.0 <= value < float("inf")):
-        raise argparse.ArgumentTypeError(f"expected a finite number >= 0; got {text!r}")
-    return value
+    return _Number(text, float, lambda v: 0.0 <= v < math.inf, "a finite number >= 0")
 
 
 def Friction(text: str) -> float:
     """A friction coefficient in [0, 1.9]."""
-    try:
-        value = float(text)
-    except ValueError:
-        value = math.nan
-    if not (0.0 <= value <= 1.9):
-        raise argparse.ArgumentTypeError(f"expected a friction coefficient in [0, 1.9]; got "
-                                         f"{text!r}")
-    return value
+    return _Number(text, float, lambda v: 0.0 <= v <= 1.9, "a friction coefficient in [0, 1.9]")
 
 
 def FileStem(text: str) -> str:
