@@ -93,13 +93,12 @@ def DesiredPostureSource_(T):
             t = Value(context.get_time())
             try:
                 if self._stacked_fast:
-                    return self._trajectory.EvalStacked(t)
+                    try:
+                        return self._trajectory.EvalStacked(t)
+                    except ValueError:
+                        EvalDesired(self._trajectory, t)  # raises, in EvalDesired's words
                 return [float(v) for part in EvalDesired(self._trajectory, t) for v in part]
-            except ValueError:
-                try:  # EvalDesired's words for what is wrong
-                    EvalDesired(self._trajectory, t)
-                except ValueError as described:
-                    err = described
+            except ValueError as err:
                 raise ValueError(f"DesiredPostureSource, output port '{name}' at t = {t!r} s: "
                                  f"{err}") from err
 

@@ -219,12 +219,16 @@ def MobileManipulatorPlant_(T):
                 self._CheckFinite(context, x, "state x = [q; eta]", RuntimeError)
             return x
 
-        def _ReadTau(self, context):
-            """τ as a list of scalars, checked finite (ValueError naming the entries)."""
-            tau = self._vectors.Values(self._tau_port.EvalBasicVector(context))
-            if not self._vectors.Finite(tau):
+        def _ReadStateAndTau(self, context):
+            """(x, τ) as lists of scalars, checked finite once for both (the hot path), then,
+            if that fails, each by name (RuntimeError for x, ValueError for τ)."""
+            vectors = self._vectors
+            x = vectors.Values(context.get_continuous_state_vector())
+            tau = vectors.Values(self._tau_port.EvalBasicVector(context))
+            if not vectors.Finite(x + tau):
+                self._CheckFinite(context, x, "state x = [q; eta]", RuntimeError)
                 self._CheckFinite(context, tau, "input tau", ValueError)
-            return tau
+            return x, tau
 
         def _CheckFinite(self, context, x, what, error):
             values = np.array([Value(v) for v in x], dtype=float)
@@ -242,14 +246,11 @@ def MobileManipulatorPlant_(T):
         # ---- dynamics (eq. 8) ----------------------------------------------------------
         def DoCalcTimeDerivatives(self, context: Context_[T],
                                   derivatives: ContinuousState_[T]) -> None:
-            n, vectors = self._n, self._vectors
+            n = self._n
             ws = self._workspace.Eval(context)
-            x = vectors.Values(context.get_continuous_state_vector())
-            tau = vectors.Values(self._tau_port.EvalBasicVector(context))
-            if not vectors.Finite(x + tau):  # one check of both (the hot path); then by name
-                self._CheckFinite(context, x, "state x = [q; eta]", RuntimeError)
-                self._CheckFinite(context, tau, "input tau", ValueError)
-            derivatives.SetFromVector(vectors.Array(self._derivatives_fn(ws, x[:n], x[n:], tau)))
+            x, tau = self._ReadStateAndTau(context)
+            derivatives.SetFromVector(self._vectors.Array(
+                self._derivatives_fn(ws, x[:n], x[n:], tau)))
 
         # ---- outputs -------------------------------------------------------------------
         def _CalcQ(self, context, output):
@@ -268,7 +269,7 @@ def MobileManipulatorPlant_(T):
             return Calc
 
         def _CalcLambda(self, context, output):
-            x, tau = self._ReadState(context), self._ReadTau(context)
+            x, tau = self._ReadStateAndTau(context)
             n = self._n
             ws = self._workspace.Eval(context)
             output.SetFromVector(self._vectors.Array(self._lambda_fn(ws, x[:n], x[n:], tau)))
