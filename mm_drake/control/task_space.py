@@ -458,13 +458,8 @@ class TaskSpaceLaw:
         self.options = options
         self.Kp = ValidateGain("Kp", Kp, p)
         self.Kd = ValidateGain("Kd", Kd, p)
-        null_space = self.null_space = options.null_space
+        null_space, damping, margin = options.null_space, options.damping, options.limit_margin
         self.null_space_damping = 0.0 if null_space == "none" else options.null_space_damping
-        self.manipulability_gain = options.manipulability_gain
-        damping = self.damping = options.damping
-        self.limit_gain = options.limit_gain
-        self.log_manipulability_gain = options.log_manipulability_gain
-        self.limit_margin = margin = options.limit_margin
         self.position_limits = None
         bands = ()
         if null_space == "joint_limits":
@@ -550,6 +545,31 @@ class TaskSpaceLaw:
         if s.weighted:
             names += [f"inverse_weight[{a}]" for a in self.model.actuator_velocity_names()]
         return names
+
+    # The options as the law's own attributes, read from its options (one place holds them).
+    @property
+    def null_space(self) -> str:
+        return self.options.null_space
+
+    @property
+    def manipulability_gain(self) -> float:
+        return self.options.manipulability_gain
+
+    @property
+    def damping(self) -> SingularityDamping:
+        return self.options.damping
+
+    @property
+    def limit_gain(self) -> float:
+        return self.options.limit_gain
+
+    @property
+    def limit_margin(self) -> float:
+        return self.options.limit_margin
+
+    @property
+    def log_manipulability_gain(self) -> float:
+        return self.options.log_manipulability_gain
 
     @property
     def angular(self) -> tuple:
